@@ -1,0 +1,117 @@
+"""The ``trackctl`` command line.
+
+    trackctl list
+    trackctl run NAME [--set KEY=VALUE]... [--seed N] [--out DIR] [--json]
+
+Bad input (an unknown scenario, key, unit or shape) exits with status 2 and one line on
+stderr naming the file, the key and what was expected.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__.split("\n\n")[0])
+stderr = Console(stderr=True)
+stdout = Console()
+
+
+def _fail(message: str) -> None:
+    stderr.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
+    raise typer.Exit(2)
+
+
+@app.command("list")
+def list_scenarios() -> None:
+    """List the bundled scenarios."""
+    from trackctl.scenarios import bundled, load
+
+    table = Table("scenario", "description")
+    for name, path in bundled().items():
+        table.add_row(name, load(path).description.split(". ")[0])
+    stdout.print(table)
+
+
+def _fmt(value: float | None) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "—"
+    return f"{value:.3g}"
+
+
+@app.command("run")
+def run_scenario(
+    name: Annotated[str, typer.Argument(help="Bundled scenario name or path to a .toml file.")],
+    set_: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set", help="Override a scenario value: KEY=VALUE (dotted KEY, TOML VALUE)."
+        ),
+    ] = None,
+    seed: Annotated[int | None, typer.Option(help="Run seed (default: the scenario's).")] = None,
+    out: Annotated[Path | None, typer.Option(help="Folder for figures (default out/NAME).")] = None,
+    as_json: Annotated[
+        bool, typer.Option("--json", help="Print one JSON object, nothing else.")
+    ] = False,
+) -> None:
+    """Run every controller of a scenario and print its tracking indices."""
+    from trackctl.errors import ScenarioError
+    from trackctl.scenarios import load_named, run
+
+    try:
+        scenario = load_named(name, set_ or [])
+        if as_json:
+            result = run(scenario, seed)
+        else:
+            with stderr.status(f"running {scenario.name} ..."):
+                result = run(
+                    scenario,
+                    seed,
+                    on_run=lambda r: stderr.print(f"  {r.name}: {r.status} ({r.wall_time:.2f} s)"),
+                )
+    except ScenarioError as exc:
+        _fail(str(exc))
+        return
+    figures: list[Path] = []
+    if out is not None or not as_json:
+        from trackctl.report.figures import scenario_figures
+
+        figures = scenario_figures(result, out or Path("out") / scenario.name)
+    if as_json:
+        sys.stdout.write(
+            json.dumps(result.to_json(), allow_nan=False, default=_json_default) + "\n"
+        )
+        return
+    keys = ["rms", "max", "mean", "final_max", "control_rms", "chattering"]
+    headers = ["rms", "max", "mean", "final max", "u rms", "I4"]
+    table = Table(title=f"{scenario.name} (seed {result.seed}): errors in rad, u in N·m")
+    table.add_column("controller")
+    table.add_column("status")
+    for header in headers:
+        table.add_column(header, justify="right", no_wrap=True)
+    for r in result.runs:
+        m = r.metrics.composite if r.metrics is not None else {}
+        status = r.status if r.status == "ok" else f"unstable at {r.trace.diverged_at:.3f} s"
+        table.add_row(r.name, status, *(_fmt(m.get(k)) for k in keys))
+    stdout.print(table)
+    for path in figures:
+        stdout.print(f"figure: {path}")
+
+
+def _json_default(value):
+    raise TypeError(f"not JSON serialisable: {value!r}")
+
+
+def main() -> None:  # pragma: no cover - console entry point
+    app()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

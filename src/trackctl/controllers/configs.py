@@ -1,0 +1,120 @@
+"""Scenario tables of the joint-space controllers, and how each is built.
+
+Gains are a number (the same on every joint) or a list with one value per joint.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Literal
+
+import numpy as np
+
+from trackctl.controllers.ctc import ComputedTorque
+from trackctl.controllers.pd import PD, PDGravity
+from trackctl.controllers.pid import PID
+from trackctl.core.vectors import per_channel
+from trackctl.errors import FieldError
+from trackctl.registry import ComponentConfig, register
+
+Gains = float | list[float]
+
+
+def _joints(model: Any) -> int:
+    return int(model.n_tracked)
+
+
+@register("controller", "pd")
+class PDConfig(ComponentConfig):
+    """``PD``: ``kp`` (N·m/rad), ``kd`` (N·m·s/rad)."""
+
+    kind: Literal["pd"] = "pd"
+    kp: Gains
+    kd: Gains
+
+    example = {"kp": [400.0, 200.0], "kd": [40.0, 20.0]}
+
+    def build(self, model: Any, sample_time: float) -> PD:
+        n = _joints(model)
+        return PD(
+            kp=per_channel("kp", self.kp, n, "joint"), kd=per_channel("kd", self.kd, n, "joint")
+        )
+
+
+@register("controller", "pd_gravity")
+class PDGravityConfig(ComponentConfig):
+    """``PDGravity``: PD gains as in ``pd``, gravity from the nominal model."""
+
+    kind: Literal["pd_gravity"] = "pd_gravity"
+    kp: Gains
+    kd: Gains
+
+    example = {"kp": [400.0, 200.0], "kd": [40.0, 20.0]}
+
+    def build(self, model: Any, sample_time: float) -> PDGravity:
+        n = _joints(model)
+        return PDGravity(
+            model=model,
+            kp=per_channel("kp", self.kp, n, "joint"),
+            kd=per_channel("kd", self.kd, n, "joint"),
+        )
+
+
+@register("controller", "pid")
+class PIDConfig(ComponentConfig):
+    """``PID``: ``kp``, ``ki``, ``kd``; ``u_limit`` (N·m) and ``tracking_time`` (s) for anti-windup.
+
+    ``tracking_time`` defaults per joint to ``sqrt(Ti Td)`` (``Ti = kp/ki``, ``Td = kd/kp``)
+    where ``ki`` and ``kd`` are non-zero, else to ``Ti`` (Åström & Hägglund's rule of thumb).
+    """
+
+    kind: Literal["pid"] = "pid"
+    kp: Gains
+    ki: Gains
+    kd: Gains
+    u_limit: Gains = math.inf
+    tracking_time: Gains | None = None
+
+    example = {"kp": [400.0, 200.0], "ki": [200.0, 100.0], "kd": [40.0, 20.0], "u_limit": 50.0}
+
+    def build(self, model: Any, sample_time: float) -> PID:
+        n = _joints(model)
+        kp = per_channel("kp", self.kp, n, "joint")
+        ki = per_channel("ki", self.ki, n, "joint")
+        kd = per_channel("kd", self.kd, n, "joint")
+        u_limit = per_channel("u_limit", self.u_limit, n, "joint")
+        if np.any(u_limit <= 0):
+            raise FieldError("u_limit", "must be positive (N·m)")
+        if self.tracking_time is None:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ti = np.where(ki > 0, kp / ki, np.inf)
+                td = kd / kp
+                tt = np.where((ki > 0) & (kd > 0), np.sqrt(ti * td), ti)
+            tt = np.where(np.isfinite(tt) & (tt > 0), tt, 1.0)
+        else:
+            tt = per_channel("tracking_time", self.tracking_time, n, "joint")
+            if np.any(tt <= 0):
+                raise FieldError("tracking_time", "must be positive (s)")
+        return PID(kp=kp, ki=ki, kd=kd, sample_time=sample_time, u_limit=u_limit, tracking_time=tt)
+
+
+@register("controller", "ctc")
+class CTCConfig(ComponentConfig):
+    """``ComputedTorque``: ``kp`` (1/s²), ``kv`` (1/s), ``ki`` (1/s³, default 0)."""
+
+    kind: Literal["ctc"] = "ctc"
+    kp: Gains
+    kv: Gains
+    ki: Gains = 0.0
+
+    example = {"kp": 100.0, "kv": 20.0, "ki": 0.0}
+
+    def build(self, model: Any, sample_time: float) -> ComputedTorque:
+        n = _joints(model)
+        return ComputedTorque(
+            model=model,
+            kp=per_channel("kp", self.kp, n, "joint"),
+            kv=per_channel("kv", self.kv, n, "joint"),
+            ki=per_channel("ki", self.ki, n, "joint"),
+            sample_time=sample_time,
+        )

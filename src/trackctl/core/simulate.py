@@ -1,0 +1,233 @@
+"""The closed loop: one jitted ``lax.scan`` over control periods.
+
+Per control period ``k`` (time ``t_k = k·Ts``):
+
+1. the trajectory gives ``ref_k``; the plant output ``y_k = h(x_k)``;
+2. the sensor chain turns ``y_k`` into the measurement the controller sees;
+3. the controller returns ``u_cmd``; the actuator turns it into the applied ``u_k``;
+4. the plant is integrated over ``[t_k, t_k + Ts]`` by RK4 sub-steps with ``u_k`` held
+   (zero-order hold).
+
+Divergence guard: if ``x_{k+1}`` is non-finite or leaves ``|x| <= state_bound``, the run is
+marked unstable at ``t_{k+1}``, the plant and component states freeze at their last good
+values, and the remaining rows are flagged invalid. Nothing raises.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from trackctl.core.integrators import hold_and_integrate, steps_per_period, whole_periods
+from trackctl.core.protocols import Actuator, Controller, Plant, Sensor, Trajectory
+from trackctl.core.trace import Trace
+
+DEFAULT_STATE_BOUND = 1e6
+"""Default bound on ``max |x|``; past it a run is declared unstable."""
+
+
+class LoopSamples(NamedTuple):
+    """Per-period arrays stacked by the scan (the device-side form of ``Trace``)."""
+
+    reference: jax.Array
+    output: jax.Array
+    measured: jax.Array
+    measurement_age: jax.Array
+    state: jax.Array
+    command: jax.Array
+    commanded: jax.Array
+    valid: jax.Array
+
+
+class LoopResult(NamedTuple):
+    """Everything one run returns from the device."""
+
+    samples: LoopSamples
+    final_state: jax.Array
+    diverged_at: jax.Array
+
+
+def _freeze(alive: jax.Array, new, old):
+    return jax.tree_util.tree_map(lambda a, b: jnp.where(alive, a, b), new, old)
+
+
+def closed_loop(
+    plant: Plant,
+    controller: Controller,
+    trajectory: Trajectory,
+    sensor: Sensor,
+    actuator: Actuator,
+    x0: jax.Array,
+    key: jax.Array,
+    *,
+    sample_time: float,
+    n_periods: int,
+    substeps: int,
+    state_bound: float = DEFAULT_STATE_BOUND,
+) -> LoopResult:
+    """The pure closed-loop function: traceable, ``jit``-able and ``vmap``-able.
+
+    Parameters
+    ----------
+    plant, controller, trajectory, sensor, actuator
+        The components (pytrees).
+    x0 : jax.Array, shape (n_state,)
+        Initial plant state.
+    key : jax.Array
+        PRNG key of the run; every random draw derives from it.
+    sample_time : float
+        Control period ``Ts`` (s).
+    n_periods : int
+        Number of control periods to run (static).
+    substeps : int
+        RK4 plant steps per control period (static); the plant step is ``Ts / substeps``.
+    state_bound : float
+        A state with ``max |x|`` above this is declared diverged.
+
+    Returns
+    -------
+    LoopResult
+    """
+    k_sensor, k_ctrl, k_act, k_loop = jax.random.split(key, 4)
+    h = sample_time / substeps
+    x0 = jnp.asarray(x0, dtype=jnp.float64)
+    carry0 = (
+        x0,
+        sensor.init(k_sensor),
+        controller.init(k_ctrl),
+        actuator.init(k_act),
+        jnp.array(True),
+        jnp.array(jnp.inf),
+    )
+
+    def period(carry, k):
+        x, s_state, c_state, a_state, alive, diverged_at = carry
+        t = k * sample_time
+        ref = trajectory.reference(t)
+        y = plant.output(x)
+        s_new, meas = sensor.step(s_state, y, t, jax.random.fold_in(k_loop, k))
+        c_new, u_cmd = controller.step(c_state, meas, ref)
+        a_new, u = actuator.apply(a_state, u_cmd, t)
+        x_new = hold_and_integrate(plant, t, x, u, h, substeps)
+        bad = jnp.logical_not(jnp.all(jnp.isfinite(x_new))) | jnp.any(jnp.abs(x_new) > state_bound)
+        alive_new = alive & jnp.logical_not(bad)
+        diverged_at_new = jnp.where(alive & bad, t + sample_time, diverged_at)
+        carry_new = (
+            _freeze(alive_new, x_new, x),
+            _freeze(alive_new, s_new, s_state),
+            _freeze(alive_new, c_new, c_state),
+            _freeze(alive_new, a_new, a_state),
+            alive_new,
+            diverged_at_new,
+        )
+        zero_u = jnp.zeros_like(u)
+        sample = LoopSamples(
+            reference=ref.pos,
+            output=y,
+            measured=meas.value,
+            measurement_age=jnp.asarray(meas.age, dtype=jnp.int32),
+            state=x,
+            command=jnp.where(alive, u, zero_u),
+            commanded=jnp.where(alive, u_cmd, zero_u),
+            valid=alive,
+        )
+        return carry_new, sample
+
+    carry, samples = jax.lax.scan(period, carry0, jnp.arange(n_periods))
+    return LoopResult(samples=samples, final_state=carry[0], diverged_at=carry[5])
+
+
+_closed_loop_jit = eqx.filter_jit(closed_loop)
+
+
+def simulate(
+    plant: Plant,
+    controller: Controller,
+    trajectory: Trajectory,
+    *,
+    sensor: Sensor | None = None,
+    actuator: Actuator | None = None,
+    sample_time: float,
+    duration: float,
+    plant_step: float | None = None,
+    x0: jax.Array | None = None,
+    seed: int = 0,
+    state_bound: float = DEFAULT_STATE_BOUND,
+) -> Trace:
+    """Run one closed loop and return its ``Trace``.
+
+    Parameters
+    ----------
+    plant : Plant
+        The *true* plant (the controller holds its own nominal model).
+    controller : Controller
+    trajectory : Trajectory
+    sensor : Sensor, optional
+        Measurement chain; ideal (exact, age 0) when omitted.
+    actuator : Actuator, optional
+        Actuation chain; ideal (``u`` applied as commanded) when omitted.
+    sample_time : float
+        Control period (s).
+    duration : float
+        Length of the run (s); a whole number of control periods.
+    plant_step : float, optional
+        RK4 step (s); must divide ``sample_time``. Defaults to ``sample_time``.
+    x0 : jax.Array, optional
+        Initial state; defaults to ``plant.initial_state(trajectory.reference(0))``.
+    seed : int
+        Run seed: the same seed gives a bit-identical trace.
+    state_bound : float
+        Divergence bound on ``max |x|``.
+
+    Raises
+    ------
+    ValueError
+        If the timing relations do not hold (both numbers are named).
+    """
+    from trackctl.actuation.ideal import IdealActuator
+    from trackctl.sensing.ideal import IdealSensor
+
+    substeps = steps_per_period(sample_time, sample_time if plant_step is None else plant_step)
+    n_periods = whole_periods(duration, sample_time)
+    if x0 is None:
+        x0 = plant.initial_state(trajectory.reference(jnp.float64(0.0)))
+    result = _closed_loop_jit(
+        plant,
+        controller,
+        trajectory,
+        IdealSensor() if sensor is None else sensor,
+        IdealActuator() if actuator is None else actuator,
+        jnp.asarray(x0, dtype=jnp.float64),
+        jax.random.key(seed),
+        sample_time=sample_time,
+        n_periods=n_periods,
+        substeps=substeps,
+        state_bound=state_bound,
+    )
+    return to_trace(result, plant, sample_time)
+
+
+def to_trace(result: LoopResult, plant: Plant, sample_time: float) -> Trace:
+    """Bring one run's ``LoopResult`` to the host as a ``Trace``."""
+    s = jax.device_get(result.samples)
+    diverged_at = float(result.diverged_at)
+    n = s.state.shape[0]
+    return Trace(
+        time=np.arange(n) * sample_time,
+        reference=np.asarray(s.reference),
+        output=np.asarray(s.output),
+        measured=np.asarray(s.measured),
+        measurement_age=np.asarray(s.measurement_age),
+        state=np.asarray(s.state),
+        command=np.asarray(s.command),
+        commanded=np.asarray(s.commanded),
+        valid=np.asarray(s.valid),
+        status="ok" if np.isinf(diverged_at) else "unstable",
+        diverged_at=None if np.isinf(diverged_at) else diverged_at,
+        n_tracked=plant.n_tracked,
+        names=plant.signal_names(),
+    )

@@ -1,0 +1,43 @@
+"""Signals passed between components inside the closed loop.
+
+Both are pytrees, so they cross ``jax.lax.scan`` and ``jax.vmap`` unchanged.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+
+
+class Reference(eqx.Module):
+    """Desired motion at one instant.
+
+    Attributes
+    ----------
+    pos : jax.Array, shape (n,)
+        Desired tracked output (rad for revolute joints, m for prismatic ones).
+    vel : jax.Array, shape (n,)
+        Its first time derivative (rad/s or m/s).
+    acc : jax.Array, shape (n,)
+        Its second time derivative (rad/s² or m/s²).
+    """
+
+    pos: jax.Array
+    vel: jax.Array
+    acc: jax.Array
+
+
+class Measurement(eqx.Module):
+    """What the controller receives from the sensor chain in one control period.
+
+    Attributes
+    ----------
+    value : jax.Array, shape (m,)
+        The measured output vector, in the units of ``Plant.output``.
+    age : jax.Array, shape (), int
+        How many control periods old the sample is (0: taken this period). The controller
+        may use it (a lag-aware predictor) or ignore it.
+    """
+
+    value: jax.Array
+    age: jax.Array

@@ -1,0 +1,108 @@
+"""Tracking indices used by the papers, per channel and composite.
+
+Definitions follow Xu & Yao (2001), the indices of 003_aa4d78ff758a8cac.txt line 78 (whose
+formulas are lost in the text; this is our reading of the standard definitions it cites):
+
+- ``rms``        L2[e] = sqrt(1/T ∫ e² dt), sampled: sqrt(mean e_k²)         (Xu & Yao: I2)
+- ``max``        e_M = max_k |e_k|                                              (I1)
+- ``mean``       mean_k |e_k|
+- ``std``        standard deviation of e_k
+- ``final_max``  e_F = max |e_k| over the last ``final_window`` seconds          (I3)
+- ``control_rms``  L2[u] = sqrt(mean u_k²)
+- ``chattering`` c_u = L2[Δu] / L2[u], Δu_k = u_k − u_{k−1}                      (I4)
+
+Composite values (over channels) use the Euclidean norm of the signal at each sample:
+``rms`` = sqrt(mean ‖e_k‖²) (equal to the root-sum-square of the channel RMS), ``max`` =
+max ‖e_k‖, ``mean`` = mean ‖e_k‖, ``final_max`` = max ‖e_k‖ over the window, ``std`` =
+root-sum-square of the channel standard deviations, ``control_rms`` = sqrt(mean ‖u_k‖²),
+``chattering`` = L2[‖Δu‖] / L2[‖u‖]. Units are those of the signal (rad, m, N·m).
+
+Only samples flagged valid (before any divergence) enter; ``run_metrics`` returns ``None``
+for an unstable run, which is reported by its status and divergence time instead.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from trackctl.core.trace import Trace
+
+METRIC_KEYS = ("rms", "max", "mean", "std", "final_max", "control_rms", "chattering")
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """Composite values and per-channel values of every index in ``METRIC_KEYS``."""
+
+    composite: dict[str, float]
+    per_channel: dict[str, dict[str, float]]
+
+
+def rms(x: np.ndarray) -> np.ndarray:
+    """Root mean square over time (axis 0)."""
+    return np.sqrt(np.mean(np.square(x), axis=0))
+
+
+def chattering(u: np.ndarray) -> np.ndarray:
+    """Normalised control variation ``L2[Δu] / L2[u]`` (Xu & Yao I4), per channel, over axis 0."""
+    du = np.diff(u, axis=0)
+    denom = rms(u)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(denom > 0, rms(du) / denom, 0.0)
+
+
+def error_metrics(
+    time: np.ndarray, error: np.ndarray, command: np.ndarray, final_window: float
+) -> Metrics:
+    """All indices of an error signal ``(N, n)`` and a command ``(N, m)`` sampled at ``time``.
+
+    Parameters
+    ----------
+    time : np.ndarray, shape (N,)
+        Sample times (s).
+    error : np.ndarray, shape (N, n)
+        Tracking error per channel.
+    command : np.ndarray, shape (N, m)
+        Applied input per channel.
+    final_window : float
+        Length of the final window for ``final_max`` (s).
+    """
+    final = time >= time[-1] - final_window + 1e-12 * max(1.0, abs(time[-1]))
+    abs_e = np.abs(error)
+    norm_e = np.linalg.norm(error, axis=1)
+    per = {
+        "rms": rms(error),
+        "max": abs_e.max(axis=0),
+        "mean": abs_e.mean(axis=0),
+        "std": error.std(axis=0),
+        "final_max": abs_e[final].max(axis=0),
+    }
+    u_per = {"control_rms": rms(command), "chattering": chattering(command)}
+    norm_u = np.linalg.norm(command, axis=1)
+    norm_du = np.linalg.norm(np.diff(command, axis=0), axis=1)
+    l2u = float(rms(norm_u))
+    composite = {
+        "rms": float(rms(norm_e)),
+        "max": float(norm_e.max()),
+        "mean": float(norm_e.mean()),
+        "std": float(np.sqrt(np.sum(per["std"] ** 2))),
+        "final_max": float(norm_e[final].max()),
+        "control_rms": l2u,
+        "chattering": float(rms(norm_du) / l2u) if l2u > 0 else 0.0,
+    }
+    return Metrics(
+        composite=composite,
+        per_channel={
+            "error": {k: [float(v) for v in per[k]] for k in per},
+            "command": {k: [float(v) for v in u_per[k]] for k in u_per},
+        },
+    )
+
+
+def run_metrics(trace: Trace, final_window: float) -> Metrics | None:
+    """Indices of one run, or ``None`` if the run diverged."""
+    if trace.status != "ok":
+        return None
+    return error_metrics(trace.time, trace.error, trace.command, final_window)

@@ -1,0 +1,36 @@
+"""Scenario tables of the plants, and how each is built."""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal
+
+from annotated_types import Ge, Gt, Len
+
+from trackctl.plants.planar2 import Planar2
+from trackctl.registry import ComponentConfig, register
+from trackctl.scenarios.units import Acceleration, Angle, Dampings, Inertia, Length, Mass
+
+
+@register("plant", "planar2")
+class Planar2Config(ComponentConfig):
+    """Scenario table of the two-link arm; every key is a ``Planar2`` attribute (SI or units)."""
+
+    kind: Literal["planar2"] = "planar2"
+    m1: Annotated[Mass, Gt(0)] = 1.0
+    l1: Annotated[Length, Gt(0)] = 1.0
+    lc1: Annotated[Length, Gt(0)] = 0.5
+    I1: Annotated[Inertia, Gt(0)] = 0.12
+    m2: Annotated[Mass, Gt(0)] = 2.0
+    l2: Annotated[Length, Gt(0)] = 1.0
+    lc2: Annotated[Length, Gt(0)] = 0.6
+    delta2: Angle = math.pi / 6
+    I2: Annotated[Inertia, Gt(0)] = 0.25
+    payload: Annotated[Mass, Ge(0)] = 0.0
+    gravity: Acceleration = 0.0
+    friction: Annotated[Dampings, Len(2, 2)] = [0.0, 0.0]
+
+    example = {"payload": 0.5, "gravity": 9.81, "friction": [0.1, 0.1]}
+
+    def build(self) -> Planar2:
+        return Planar2(**self.model_dump(exclude={"kind"}))

@@ -1,0 +1,159 @@
+"""Turning a validated ``Scenario`` into components, and running it."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from trackctl.core.integrators import steps_per_period, whole_periods
+from trackctl.core.simulate import simulate
+from trackctl.core.trace import Trace
+from trackctl.errors import FieldError, ScenarioError
+from trackctl.metrics import Metrics, run_metrics
+from trackctl.scenarios.schema import Scenario
+
+
+@dataclass(frozen=True)
+class Components:
+    """Everything one scenario simulates: the true plant and what the controllers know."""
+
+    plant: Any
+    nominal: Any
+    trajectory: Any
+    sensor: Any
+    actuator: Any
+    controllers: dict[str, Any]
+
+
+def _built(scenario: Scenario, prefix: str, make):
+    try:
+        return make()
+    except FieldError as exc:
+        raise ScenarioError(scenario.source, f"{prefix}.{exc.key}", exc.message) from None
+
+
+def build(scenario: Scenario) -> Components:
+    """Build every component of ``scenario`` and check that they fit together.
+
+    Raises
+    ------
+    ScenarioError
+        For a value that does not fit (a gain vector of the wrong length, a trajectory
+        with the wrong number of channels, timing that does not divide).
+    """
+    ts = scenario.sample_time
+    try:
+        steps_per_period(ts, ts if scenario.plant_step is None else scenario.plant_step)
+        whole_periods(scenario.duration, ts)
+    except ValueError as exc:
+        raise ScenarioError(scenario.source, "sample_time", str(exc)) from None
+    plant = _built(scenario, "plant", scenario.plant.build)
+    nominal = _built(scenario, "nominal", scenario.nominal.build)
+    trajectory = _built(scenario, "trajectory", scenario.trajectory.build)
+    if trajectory.n != plant.n_tracked:
+        raise ScenarioError(
+            scenario.source,
+            "trajectory",
+            f"has {trajectory.n} channels but the plant ({scenario.plant.kind}) tracks "
+            f"{plant.n_tracked}",
+        )
+    if nominal.n_tracked != plant.n_tracked or nominal.n_input != plant.n_input:
+        raise ScenarioError(
+            scenario.source, "nominal", "the nominal model must have the true plant's channels"
+        )
+    return Components(
+        plant=plant,
+        nominal=nominal,
+        trajectory=trajectory,
+        sensor=_built(scenario, "sensor", lambda: scenario.sensor.build(plant, ts)),
+        actuator=_built(scenario, "actuator", lambda: scenario.actuator.build(plant, ts)),
+        controllers={
+            name: _built(scenario, f"controllers.{name}", lambda c=cfg: c.build(nominal, ts))
+            for name, cfg in scenario.controllers.items()
+        },
+    )
+
+
+@dataclass(frozen=True)
+class ControllerRun:
+    """One controller's run of a scenario."""
+
+    name: str
+    trace: Trace
+    metrics: Metrics | None
+    wall_time: float
+
+    @property
+    def status(self) -> str:
+        return self.trace.status
+
+
+@dataclass(frozen=True)
+class ScenarioResult:
+    """All controllers' runs of one scenario with one seed."""
+
+    scenario: Scenario
+    seed: int
+    runs: list[ControllerRun]
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``trackctl run --json`` object (ARCHITECTURE.md, "Scenarios and results")."""
+        published = self.scenario.published
+        return {
+            "scenario": self.scenario.name,
+            "seed": self.seed,
+            "sample_time": self.scenario.sample_time,
+            "duration": self.scenario.duration,
+            "controllers": [
+                {
+                    "name": run.name,
+                    "status": run.status,
+                    "diverged_at": run.trace.diverged_at,
+                    "metrics": None if run.metrics is None else run.metrics.composite,
+                    "metrics_per_channel": None if run.metrics is None else run.metrics.per_channel,
+                    "published": published.get(run.name, {}),
+                }
+                for run in self.runs
+            ],
+        }
+
+
+def run(scenario: Scenario, seed: int | None = None, on_run=None) -> ScenarioResult:
+    """Run every controller of ``scenario`` on the same plant, reference and seed.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    seed : int, optional
+        Run seed; the scenario's ``seed`` when omitted.
+    on_run : callable, optional
+        Called with each ``ControllerRun`` as it finishes (progress display).
+    """
+    seed = scenario.seed if seed is None else seed
+    parts = build(scenario)
+    runs = []
+    for name, controller in parts.controllers.items():
+        start = time.perf_counter()
+        trace = simulate(
+            parts.plant,
+            controller,
+            parts.trajectory,
+            sensor=parts.sensor,
+            actuator=parts.actuator,
+            sample_time=scenario.sample_time,
+            duration=scenario.duration,
+            plant_step=scenario.plant_step,
+            seed=seed,
+            state_bound=scenario.state_bound,
+        )
+        result = ControllerRun(
+            name=name,
+            trace=trace,
+            metrics=run_metrics(trace, scenario.metrics.final_window),
+            wall_time=time.perf_counter() - start,
+        )
+        runs.append(result)
+        if on_run is not None:
+            on_run(result)
+    return ScenarioResult(scenario=scenario, seed=seed, runs=runs)

@@ -1,0 +1,179 @@
+"""Reading scenario files, applying ``--set`` overrides, and validating with clear errors."""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from pathlib import Path
+from typing import Any, cast
+
+from pydantic import BaseModel, ValidationError
+
+from trackctl import registry
+from trackctl.errors import ScenarioError
+from trackctl.scenarios.schema import Scenario, ScenarioFile
+
+COMPONENT_TABLES = {
+    "plant": "plant",
+    "trajectory": "trajectory",
+    "sensor": "sensor",
+    "actuator": "actuator",
+}
+"""Top-level scenario tables holding one component, and the registry kind of each."""
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """Split ``"a.b.c=VALUE"`` into a key path and a value parsed as TOML.
+
+    A value that is not valid TOML (``quintic``) is taken as a string.
+
+    Raises
+    ------
+    ValueError
+        If ``text`` has no ``=`` or an empty key.
+    """
+    key, sep, value = text.partition("=")
+    path = key.strip().split(".")
+    if not sep or not all(path):
+        raise ValueError(f"--set expects KEY=VALUE with a dotted KEY, got {text!r}")
+    try:
+        parsed = tomllib.loads(f"v = {value.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        parsed = value.strip()
+    return path, parsed
+
+
+def apply_overrides(raw: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+    """A copy of ``raw`` with each ``KEY=VALUE`` override set (tables created as needed)."""
+    out = copy.deepcopy(raw)
+    for text in overrides:
+        path, value = parse_override(text)
+        node = out
+        for i, part in enumerate(path[:-1]):
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ValueError(
+                    f"--set {text!r}: {'.'.join(path[: i + 1])} is a value, not a table"
+                )
+            node = child
+        node[path[-1]] = value
+    return out
+
+
+def dotted(loc: tuple[Any, ...]) -> str:
+    """``("terms", 0, "amplitude")`` as ``"terms[0].amplitude"``."""
+    key = ""
+    for part in loc:
+        key += f"[{part}]" if isinstance(part, int) else (f".{part}" if key else str(part))
+    return key
+
+
+def _describe(error: dict[str, Any], model: type[BaseModel]) -> tuple[str, str]:
+    """Dotted key and a one-line message for one pydantic error."""
+    key = dotted(error["loc"])
+    kind = error["type"]
+    if kind == "extra_forbidden":
+        message = f"unknown key {error['loc'][-1]!r}"
+        if len(error["loc"]) == 1:
+            accepted = ", ".join(k for k in model.model_fields if k != "kind")
+            message += f" (accepted here: {accepted})"
+        return key, message
+    if kind == "missing":
+        return key, "required key is missing"
+    message = error["msg"].removeprefix("Value error, ")
+    return key, f"{message} (got {error.get('input')!r})"
+
+
+def validate_table(
+    model: type[BaseModel], table: dict[str, Any], source: str, prefix: str
+) -> BaseModel:
+    """Validate one table; the first problem becomes a ``ScenarioError`` naming its key."""
+    try:
+        return model.model_validate(table)
+    except ValidationError as exc:
+        errors = exc.errors()
+        key, message = _describe(errors[0], model)
+        full = ".".join(p for p in (prefix, key) if p)
+        more = f" (and {len(errors) - 1} more problem(s))" if len(errors) > 1 else ""
+        raise ScenarioError(source, full, message + more) from None
+
+
+def component(kind: str, table: Any, source: str, prefix: str) -> registry.ComponentConfig:
+    """Validate a component table ``{kind = NAME, ...}`` against its registered config."""
+    if not isinstance(table, dict):
+        raise ScenarioError(source, prefix, f"expected a table, got {table!r}")
+    name = table.get("kind")
+    if name is None:
+        raise ScenarioError(
+            source,
+            f"{prefix}.kind",
+            f"required key is missing; one of {', '.join(registry.names(kind))}",
+        )
+    try:
+        cls = registry.lookup(kind, str(name))
+    except KeyError as exc:
+        raise ScenarioError(source, f"{prefix}.kind", exc.args[0]) from None
+    return validate_table(cls, table, source, prefix)
+
+
+def validate(raw: dict[str, Any], source: str) -> Scenario:
+    """Validate a scenario table (after overrides) into a ``Scenario``.
+
+    Raises
+    ------
+    ScenarioError
+        Naming ``source``, the dotted key and what was expected.
+    """
+    top = cast(ScenarioFile, validate_table(ScenarioFile, raw, source, ""))
+    parts = {
+        field: component(kind, getattr(top, field), source, field)
+        for field, kind in COMPONENT_TABLES.items()
+    }
+    plant_table = top.plant
+    nominal_table = dict(top.nominal)
+    if nominal_table.get("kind", plant_table["kind"]) == plant_table["kind"]:
+        nominal_table = {**plant_table, **nominal_table}
+    parts["nominal"] = component("plant", nominal_table, source, "nominal")
+    controllers = {
+        name: component("controller", table, source, f"controllers.{name}")
+        for name, table in top.controllers.items()
+    }
+    return Scenario(
+        source=source,
+        resolved=raw,
+        name=top.name,
+        description=top.description,
+        sample_time=top.sample_time,
+        plant_step=top.plant_step,
+        duration=top.duration,
+        seed=top.seed,
+        state_bound=top.state_bound,
+        assumptions=top.assumptions,
+        controllers=controllers,
+        metrics=top.metrics,
+        published=top.published,
+        **parts,
+    )
+
+
+def read_toml(path: Path) -> dict[str, Any]:
+    """Parse a TOML file; a syntax error becomes a ``ScenarioError`` naming the file."""
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(str(path), "", f"not valid TOML: {exc}") from None
+    except OSError as exc:
+        raise ScenarioError(str(path), "", f"cannot be read: {exc.strerror}") from None
+
+
+def load(path: Path, overrides: list[str] | None = None) -> Scenario:
+    """Read, override and validate the scenario file at ``path``."""
+    overrides = list(overrides or [])
+    source = path.name + "".join(f" --set {o}" for o in overrides)
+    try:
+        raw = apply_overrides(read_toml(path), overrides)
+    except ValueError as exc:
+        if isinstance(exc, ScenarioError):
+            raise
+        raise ScenarioError(path.name, "", str(exc)) from None
+    return validate(raw, source)

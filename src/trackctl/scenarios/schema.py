@@ -1,0 +1,95 @@
+"""The shape of a scenario file, and the resolved scenario it validates into.
+
+A scenario file (TOML) has these top-level keys::
+
+    name, description          text
+    sample_time                control period (s, or "1 ms")
+    plant_step                 RK4 step (s); optional, must divide sample_time
+    duration                   length of each run (s)
+    seed                       default run seed
+    state_bound                max |x| before a run is declared unstable
+    assumptions                list of "what we chose and why" lines for the report
+    [plant]                    the true plant: kind + its parameters
+    [nominal]                  the model given to controllers: keys of [plant] whose values
+                               differ (model error is always written out); with a different
+                               kind, a complete model of its own
+    [trajectory]               kind + parameters
+    [sensor], [actuator]       kind + parameters (ideal when omitted)
+    [controllers.NAME]         kind + gains, one table per compared controller
+    [metrics]                  final_window (s) for final_max
+    [published]                the paper's numbers for side-by-side display only
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from annotated_types import Gt, MinLen
+from pydantic import BaseModel, ConfigDict, Field
+
+from trackctl.registry import ComponentConfig
+from trackctl.scenarios.units import Time
+
+PositiveTime = Annotated[Time, Gt(0)]
+
+
+class Strict(BaseModel):
+    """Unknown keys are errors; values are immutable."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class MetricsConfig(Strict):
+    """``final_window``: length of the final window of ``final_max`` (s); 2 s as Xu & Yao."""
+
+    final_window: PositiveTime = 2.0
+
+
+class ScenarioFile(Strict):
+    """Top level of a scenario file; component tables are validated by their own kind."""
+
+    name: str
+    description: str = ""
+    sample_time: PositiveTime
+    plant_step: PositiveTime | None = None
+    duration: PositiveTime
+    seed: int = 0
+    state_bound: Annotated[float, Gt(0)] = 1e6
+    assumptions: list[str] = Field(default_factory=list)
+    plant: dict[str, Any]
+    nominal: dict[str, Any] = Field(default_factory=dict)
+    trajectory: dict[str, Any]
+    sensor: dict[str, Any] = Field(default_factory=lambda: {"kind": "ideal"})
+    actuator: dict[str, Any] = Field(default_factory=lambda: {"kind": "ideal"})
+    controllers: Annotated[dict[str, dict[str, Any]], MinLen(1)]
+    metrics: MetricsConfig = Field(default_factory=MetricsConfig)
+    published: dict[str, Any] = Field(default_factory=dict)
+
+
+class Scenario(Strict):
+    """A validated scenario: every component table typed by its registered config.
+
+    ``source`` names the file and the ``--set`` overrides it came from; ``resolved`` is the
+    full table after overrides (what a results store records).
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
+
+    source: str
+    resolved: dict[str, Any]
+    name: str
+    description: str
+    sample_time: float
+    plant_step: float | None
+    duration: float
+    seed: int
+    state_bound: float
+    assumptions: list[str]
+    plant: ComponentConfig
+    nominal: ComponentConfig
+    trajectory: ComponentConfig
+    sensor: ComponentConfig
+    actuator: ComponentConfig
+    controllers: dict[str, ComponentConfig]
+    metrics: MetricsConfig
+    published: dict[str, Any]
