@@ -9,18 +9,22 @@ Model (Slotine & Li, *Applied Nonlinear Control*, 1991, Example 9.2; the arm use
     C(q, q̇) = [[-h q̇2, -h (q̇1 + q̇2)], [h q̇1, 0]],   h = a3 sin q2 - a4 cos q2
 
 003 writes link 2 with its load as one body "e" (mass m_e, inertia I_e about its centre of
-mass, centre of mass at distance l_ce from joint 2 and angle δ_e from the link axis). We keep
-link 2 and a point payload apart so the payload is a parameter of its own:
+mass, centre of mass at distance l_ce from joint 2 and angle δ_e from the link axis). The
+``+2 a4 sin q2`` in M11 fixes the sense of δ_e: the centre of mass lies at absolute angle
+``q1 + q2 − δ_e`` (δ measured clockwise from the link axis). We keep link 2 and a point
+payload apart so the payload is a parameter of its own:
 
     a2 = I2 + m2 lc2² + m_p l2²               (inertia of link 2 + payload about joint 2)
-    s_x = m2 lc2 cos δ2 + m_p l2,  s_y = m2 lc2 sin δ2   (first moments in link-2 axes)
+    s_x = m2 lc2 cos δ2 + m_p l2,  s_y = m2 lc2 sin δ2   (first moments along the link axis
+                                                           and clockwise normal to it)
     a1 = I1 + m1 lc1² + (m2 + m_p) l1² + a2,  a3 = l1 s_x,  a4 = l1 s_y
 
 With ``m_p = 0`` these are exactly 003's a1..a4. Angles are measured from the horizontal x
 axis; with ``gravity = g`` the arm moves in a vertical plane with gravity along -y:
 
-    G1 = g [(m1 lc1 + (m2 + m_p) l1) cos q1 + s_x cos(q1+q2) - s_y sin(q1+q2)]
-    G2 = g [s_x cos(q1+q2) - s_y sin(q1+q2)]
+    V  = g [(m1 lc1 + (m2 + m_p) l1) sin q1 + s_x sin(q1+q2) − s_y cos(q1+q2)]
+    G1 = g [(m1 lc1 + (m2 + m_p) l1) cos q1 + s_x cos(q1+q2) + s_y sin(q1+q2)]
+    G2 = g [s_x cos(q1+q2) + s_y sin(q1+q2)]
 
 With ``gravity = 0`` it moves in a horizontal plane, as in 003. Joint friction is viscous,
 ``F q̇`` with ``F = diag(friction)``.
@@ -36,7 +40,7 @@ import jax.numpy as jnp
 
 from trackctl.core.params import param
 from trackctl.core.types import Reference
-from trackctl.plants.manipulator import matvec, split_state, state_on_reference
+from trackctl.plants.manipulator import split_state, state_on_reference
 
 
 class Planar2(eqx.Module):
@@ -60,7 +64,8 @@ class Planar2(eqx.Module):
     lc2 : jax.Array
         Joint 2 to link-2 centre of mass (m). 003 (l_ce): 0.6.
     delta2 : jax.Array
-        Angle of link 2's centre of mass from the link axis (rad). 003 (δ_e): 30° = π/6.
+        Angle of link 2's centre of mass from the link axis, clockwise (rad).
+        003 (δ_e): 30° = π/6.
     I2 : jax.Array
         Link-2 inertia about its centre of mass (kg·m²). 003 (I_e): 0.25.
     payload : jax.Array
@@ -103,18 +108,26 @@ class Planar2(eqx.Module):
         a1 = self.I1 + self.m1 * self.lc1**2 + (self.m2 + self.payload) * self.l1**2 + a2
         return a1, a2, self.l1 * sx, self.l1 * sy, sx, sy
 
-    def mass_matrix(self, q: jax.Array) -> jax.Array:
-        """Joint-space inertia ``M(q)`` (kg·m²), shape (2, 2)."""
+    def _mass_entries(self, q: jax.Array):
+        """``(M11, M12, M22)``: the hot paths work on scalars, which XLA fuses (a nested
+        ``jnp.stack`` of 2×2 matrices inside the scan ran 13× slower on CPU)."""
         a1, a2, a3, a4, _, _ = self._coefficients()
         c2, s2 = jnp.cos(q[1]), jnp.sin(q[1])
-        m11 = a1 + 2 * a3 * c2 + 2 * a4 * s2
         m12 = a2 + a3 * c2 + a4 * s2
-        return jnp.stack([jnp.stack([m11, m12]), jnp.stack([m12, a2 * jnp.ones_like(m12)])])
+        return a1 + 2 * a3 * c2 + 2 * a4 * s2, m12, a2 + 0.0 * m12
+
+    def mass_matrix(self, q: jax.Array) -> jax.Array:
+        """Joint-space inertia ``M(q)`` (kg·m²), shape (2, 2)."""
+        m11, m12, m22 = self._mass_entries(q)
+        return jnp.stack([jnp.stack([m11, m12]), jnp.stack([m12, m22])])
+
+    def _h(self, q: jax.Array) -> jax.Array:
+        _, _, a3, a4, _, _ = self._coefficients()
+        return a3 * jnp.sin(q[1]) - a4 * jnp.cos(q[1])
 
     def coriolis(self, q: jax.Array, qd: jax.Array) -> jax.Array:
         """Coriolis and centrifugal matrix ``C(q, q̇)`` (N·m·s/rad), with ``Ṁ - 2C`` skew."""
-        _, _, a3, a4, _, _ = self._coefficients()
-        h = a3 * jnp.sin(q[1]) - a4 * jnp.cos(q[1])
+        h = self._h(q)
         zero = jnp.zeros_like(h)
         return jnp.stack(
             [jnp.stack([-h * qd[1], -h * (qd[0] + qd[1])]), jnp.stack([h * qd[0], zero])]
@@ -124,7 +137,7 @@ class Planar2(eqx.Module):
         """Gravity torques ``G(q)`` (N·m)."""
         _, _, _, _, sx, sy = self._coefficients()
         q12 = q[0] + q[1]
-        g2 = self.gravity * (sx * jnp.cos(q12) - sy * jnp.sin(q12))
+        g2 = self.gravity * (sx * jnp.cos(q12) + sy * jnp.sin(q12))
         g1 = (
             self.gravity * (self.m1 * self.lc1 + (self.m2 + self.payload) * self.l1) * jnp.cos(q[0])
             + g2
@@ -133,24 +146,26 @@ class Planar2(eqx.Module):
 
     def friction_torque(self, qd: jax.Array) -> jax.Array:
         """Viscous friction torques ``F q̇`` (N·m)."""
-        return jnp.asarray(self.friction) * qd
+        return self.friction * qd
 
     def bias(self, q: jax.Array, qd: jax.Array) -> jax.Array:
         """``C(q, q̇) q̇ + G(q) + F q̇`` (N·m): everything but the inertial term."""
-        return matvec(self.coriolis(q, qd), qd) + self.gravity_torque(q) + self.friction_torque(qd)
+        h = self._h(q)
+        coriolis = jnp.stack([-h * qd[1] * (2 * qd[0] + qd[1]), h * qd[0] ** 2])
+        return coriolis + self.gravity_torque(q) + self.friction_torque(qd)
 
     def inverse_dynamics(self, q: jax.Array, qd: jax.Array, qdd: jax.Array) -> jax.Array:
         """Torque ``τ = M(q) q̈ + C(q, q̇) q̇ + G(q) + F q̇`` (N·m)."""
-        return matvec(self.mass_matrix(q), qdd) + self.bias(q, qd)
+        m11, m12, m22 = self._mass_entries(q)
+        inertial = jnp.stack([m11 * qdd[0] + m12 * qdd[1], m12 * qdd[0] + m22 * qdd[1]])
+        return inertial + self.bias(q, qd)
 
     def forward_dynamics(self, q: jax.Array, qd: jax.Array, tau: jax.Array) -> jax.Array:
-        """Joint accelerations ``q̈ = M(q)⁻¹ (τ - bias)`` (rad/s²), closed-form 2×2 inverse."""
-        m = self.mass_matrix(q)
+        """Joint accelerations ``q̈ = M(q)⁻¹ (τ - bias)`` (rad/s²); closed-form 2×2 inverse."""
+        m11, m12, m22 = self._mass_entries(q)
         r = tau - self.bias(q, qd)
-        det = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
-        return jnp.stack(
-            [(m[1, 1] * r[0] - m[0, 1] * r[1]) / det, (m[0, 0] * r[1] - m[1, 0] * r[0]) / det]
-        )
+        det = m11 * m22 - m12 * m12
+        return jnp.stack([(m22 * r[0] - m12 * r[1]) / det, (m11 * r[1] - m12 * r[0]) / det])
 
     def dynamics(self, t: jax.Array, x: jax.Array, u: jax.Array) -> jax.Array:
         """``ẋ = [q̇, q̈]`` for joint torques ``u`` (N·m)."""
@@ -182,7 +197,7 @@ class Planar2(eqx.Module):
         return self.gravity * (
             (self.m1 * self.lc1 + (self.m2 + self.payload) * self.l1) * jnp.sin(q[0])
             + sx * jnp.sin(q12)
-            + sy * jnp.cos(q12)
+            - sy * jnp.cos(q12)
         )
 
     def tip_position(self, q: jax.Array) -> jax.Array:

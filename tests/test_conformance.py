@@ -1,0 +1,56 @@
+"""Every registered component follows its protocol (check_* over the whole registry)."""
+
+import pytest
+from pydantic import ValidationError
+
+from trackctl import registry
+from trackctl.core.check import check_actuator, check_controller, check_plant, check_sensor
+
+
+def built(kind, name, *args):
+    cls = registry.lookup(kind, name)
+    return cls.model_validate({"kind": name, **cls.example}).build(*args)
+
+
+def example_plants():
+    return [built("plant", name) for name in registry.names("plant")]
+
+
+@pytest.mark.parametrize("name", registry.names("plant"))
+def test_plants(name):
+    check_plant(built("plant", name))
+
+
+@pytest.mark.parametrize("name", registry.names("controller"))
+@pytest.mark.parametrize("plant_name", registry.names("plant"))
+def test_controllers(name, plant_name):
+    plant = built("plant", plant_name)
+    check_controller(built("controller", name, plant, 1e-3), plant)
+
+
+@pytest.mark.parametrize("name", registry.names("sensor"))
+def test_sensors(name):
+    for plant in example_plants():
+        check_sensor(built("sensor", name, plant, 1e-3), plant)
+
+
+@pytest.mark.parametrize("name", registry.names("actuator"))
+def test_actuators(name):
+    for plant in example_plants():
+        check_actuator(built("actuator", name, plant, 1e-3), plant)
+
+
+@pytest.mark.parametrize("kind", registry.KINDS)
+def test_every_config_rejects_unknown_keys(kind):
+    """STYLE.md #5: a typo in a scenario table is an error, for every registered component."""
+    for name in registry.names(kind):
+        cls = registry.lookup(kind, name)
+        with pytest.raises(ValidationError, match="extra"):
+            cls.model_validate({"kind": name, **cls.example, "no_such_key": 1})
+
+
+def test_registry_lists_the_foundation_components():
+    assert {"pd", "pd_gravity", "pid", "ctc"} <= set(registry.names("controller"))
+    assert "planar2" in registry.names("plant")
+    with pytest.raises(KeyError, match="expected one of"):
+        registry.lookup("plant", "no_such_plant")

@@ -1,0 +1,70 @@
+"""The closed loop: determinism, the divergence guard, the trace."""
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from trackctl.actuation.saturation import Saturation
+from trackctl.controllers.pd import PD
+from trackctl.core.simulate import simulate
+from trackctl.plants.planar2 import Planar2
+from trackctl.trajectories.one_minus_cos import OneMinusCos
+
+ARM = Planar2(payload=1.0, gravity=9.81)
+REF = OneMinusCos(
+    offset=jnp.zeros(2), amplitude=jnp.array([0.5, 0.8]), angular_frequency=jnp.full(2, 2 * jnp.pi)
+)
+PD_OK = PD(kp=jnp.array([2500.0, 800.0]), kd=jnp.array([150.0, 50.0]))
+
+
+def run(controller=PD_OK, **kw):
+    kw.setdefault("sample_time", 1e-3)
+    kw.setdefault("duration", 1.0)
+    return simulate(ARM, controller, REF, **kw)
+
+
+def test_same_seed_gives_identical_trace():
+    a, b = run(seed=7), run(seed=7)
+    for field in ("state", "command", "measured", "output"):
+        assert np.array_equal(getattr(a, field), getattr(b, field))
+
+
+def test_huge_gain_is_unstable_not_an_exception():
+    trace = run(PD(kp=jnp.full(2, 1e9), kd=jnp.full(2, 1e3)))
+    assert trace.status == "unstable"
+    assert 0 < trace.diverged_at <= 0.05
+    first_bad = int(np.argmin(trace.valid))
+    assert not trace.valid[first_bad:].any() and trace.valid[:first_bad].all()
+    assert np.all(np.isfinite(trace.state)), "frozen rows hold the last finite state"
+    assert np.all(trace.state[first_bad:] == trace.state[first_bad])
+
+
+def test_state_bound_marks_divergence():
+    trace = run(PD(kp=jnp.zeros(2), kd=jnp.zeros(2)), state_bound=1.0, duration=2.0)
+    assert trace.status == "unstable"
+    bad = trace.time[~trace.valid][0]
+    assert trace.diverged_at == pytest.approx(bad, abs=1e-12)
+
+
+def test_saturation_limits_applied_torque():
+    trace = run(actuator=Saturation(limit=jnp.array([30.0, 10.0])))
+    assert np.all(np.abs(trace.command) <= np.array([30.0, 10.0]) + 1e-12)
+    assert np.any(np.abs(trace.commanded[:, 0]) > 30.0)
+
+
+def test_starts_on_reference_and_trace_shapes():
+    trace = run()
+    n = len(trace.time)
+    assert n == 1000 and trace.time[1] == pytest.approx(1e-3)
+    assert trace.state.shape == (n, 4) and trace.command.shape == (n, 2)
+    np.testing.assert_allclose(trace.state[0], np.zeros(4), atol=1e-15)
+    df = trace.to_pandas()
+    assert {"reference.q1", "error.q2", "state.qd1", "command.tau2", "measured.q1"} <= set(
+        df.columns
+    )
+    assert len(df) == n and df.index.name == "time"
+
+
+def test_bad_timing_raises_at_build():
+    with pytest.raises(ValueError, match="integer multiple"):
+        run(plant_step=3e-4)
