@@ -15,7 +15,7 @@ def pid(u_limit=np.inf, tt=0.05):
 
 def steps(ctrl, e, n):
     ref = Reference(pos=jnp.array([e]), vel=jnp.zeros(1), acc=jnp.zeros(1))
-    obs = Measurement(value=jnp.zeros(2), age=jnp.zeros((), jnp.int32))
+    obs = Measurement.exact(jnp.zeros(2))
     state, us = ctrl.init(None), []
     for _ in range(n):
         state, u = ctrl.step(state, obs, ref)

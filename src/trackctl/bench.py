@@ -3,8 +3,9 @@
     python -m trackctl.bench [--repeats N]
 
 Reports the compile time (first call, tracing + XLA compilation), the steps/s of the jitted
-loop after compilation (median and min–max over repeats), and the steps/s of the same loop
-written as a numpy Python loop (``numpy_ctc_loop``). The numpy loop computes the same
+loop after compilation (median and min–max over repeats), the steps/s of the same loop
+written as a numpy Python loop (``numpy_ctc_loop``), and the cost of the sensing and
+actuation chain (planar2-sensing with and without it). The numpy loop computes the same
 thing: ``tests/test_bench.py`` checks that both give the same trajectory. The full
 benchmark suite (issue 8) builds on this module.
 """
@@ -94,67 +95,93 @@ def numpy_ctc_loop(scenario, controller: str = "ctc") -> np.ndarray:
     return states
 
 
-def measure(repeats: int = 5, scenario_name: str = "planar2-ctc") -> dict[str, float]:
-    """Compile time and steps/s of the jitted CTC loop, and steps/s of the numpy loop."""
-    from trackctl.actuation.ideal import IdealActuator
-    from trackctl.sensing.ideal import IdealSensor
+def loop_rate(scenario, controller: str, repeats: int) -> tuple[float, list[float]]:
+    """Compile time (s) and steps/s of each repeat of one controller's jitted loop.
 
-    scenario = load_named(scenario_name)
+    The loop is the scenario's own: its plant, trajectory, sensor and actuator chains.
+    """
     parts = build(scenario)
     n = round(scenario.duration / scenario.sample_time)
+    substeps = round(scenario.sample_time / (scenario.plant_step or scenario.sample_time))
     x0 = parts.plant.initial_state(parts.trajectory.reference(0.0))
 
     def once():
         out = _closed_loop_jit(
             parts.plant,
-            parts.controllers["ctc"],
+            parts.controllers[controller],
             parts.trajectory,
-            IdealSensor(),
-            IdealActuator(),
+            parts.sensor,
+            parts.actuator,
             x0,
             jax.random.key(0),
             sample_time=scenario.sample_time,
             n_periods=n,
-            substeps=1,
+            substeps=substeps,
         )
         jax.block_until_ready(out)
 
     start = time.perf_counter()
     once()
     compile_s = time.perf_counter() - start
-    times = []
+    rates = []
     for _ in range(repeats):
         start = time.perf_counter()
         once()
-        times.append(time.perf_counter() - start)
-    start = time.perf_counter()
-    numpy_ctc_loop(scenario)
-    numpy_s = time.perf_counter() - start
-    jax_rate = n / statistics.median(times)
-    return {
-        "steps": n,
-        "compile_s": compile_s,
-        "jax_steps_per_s_median": jax_rate,
-        "jax_steps_per_s_min": n / max(times),
-        "jax_steps_per_s_max": n / min(times),
-        "numpy_steps_per_s": n / numpy_s,
-        "ratio": jax_rate / (n / numpy_s),
+        rates.append(n / (time.perf_counter() - start))
+    return compile_s, rates
+
+
+def measure(repeats: int = 5) -> dict[str, dict[str, float]]:
+    """The planar2-ctc CTC loop jitted and in numpy; planar2-sensing with and without sensing.
+
+    Returns
+    -------
+    dict
+        Per case: ``compile_s``, ``median``, ``min``, ``max`` (steps/s); the numpy anchor
+        has ``median`` only.
+    """
+    results = {}
+    demo = load_named("planar2-ctc")
+    cases = {
+        "planar2-ctc ctc (jitted)": (demo, "ctc"),
+        "planar2-sensing ctc, sensing + actuation chain": (load_named("planar2-sensing"), "ctc"),
+        "planar2-sensing ctc, ideal sensor and actuator": (
+            load_named("planar2-sensing", ["sensor={}", "actuator={}"]),
+            "ctc",
+        ),
     }
+    for label, (scenario, controller) in cases.items():
+        compile_s, rates = loop_rate(scenario, controller, repeats)
+        results[label] = {
+            "compile_s": compile_s,
+            "median": statistics.median(rates),
+            "min": min(rates),
+            "max": max(rates),
+        }
+    start = time.perf_counter()
+    numpy_ctc_loop(demo)
+    results["planar2-ctc ctc (numpy loop)"] = {
+        "median": round(demo.duration / demo.sample_time) / (time.perf_counter() - start)
+    }
+    return results
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
-    r = measure(args.repeats)
-    print(f"planar2-ctc, {r['steps']} steps (10 s at 1 kHz), computed torque")
-    print(f"  compile (first call)       {r['compile_s']:.2f} s")
-    print(
-        f"  jitted lax.scan            {r['jax_steps_per_s_median']:.3g} steps/s "
-        f"(min {r['jax_steps_per_s_min']:.3g}, max {r['jax_steps_per_s_max']:.3g})"
-    )
-    print(f"  numpy Python loop          {r['numpy_steps_per_s']:.3g} steps/s")
-    print(f"  ratio                      {r['ratio']:.0f}x")
+    results = measure(args.repeats)
+    print("10 s at 1 kHz (10000 steps); steps/s, median (min-max) over repeats")
+    for label, r in results.items():
+        spread = f" ({r['min']:.3g}-{r['max']:.3g})" if "min" in r else ""
+        compile_s = f", compile {r['compile_s']:.2f} s" if "compile_s" in r else ""
+        print(f"  {label:48s} {r['median']:.3g}{spread}{compile_s}")
+    jitted = results["planar2-ctc ctc (jitted)"]["median"]
+    anchor = results["planar2-ctc ctc (numpy loop)"]["median"]
+    with_chain = results["planar2-sensing ctc, sensing + actuation chain"]["median"]
+    without = results["planar2-sensing ctc, ideal sensor and actuator"]["median"]
+    print(f"  jitted / numpy loop: {jitted / anchor:.0f}x")
+    print(f"  sensing + actuation chain costs {100 * (1 - with_chain / without):.0f} % of the rate")
 
 
 if __name__ == "__main__":

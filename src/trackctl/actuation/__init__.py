@@ -1,7 +1,29 @@
-"""Actuation chains between the controller's command and the plant input."""
+"""Actuation chains between the controller's command and the plant input.
 
-from trackctl.actuation.configs import IdealActuatorConfig, SaturationConfig
-from trackctl.actuation.ideal import IdealActuator
+Stages (each an ``Actuator``): ``Saturation``, ``RateLimit``, ``Effectiveness`` and ``Bias``
+on piecewise-constant ``Schedule``s (scheduled faults); ``ActuatorChain`` composes them.
+"""
+
+from trackctl.actuation.chain import ActuatorChain
+from trackctl.actuation.configs import (
+    BiasConfig,
+    EffectivenessConfig,
+    RateLimitConfig,
+    SaturationConfig,
+)
+from trackctl.actuation.rate_limit import RateLimit
 from trackctl.actuation.saturation import Saturation
+from trackctl.actuation.schedule import Bias, Effectiveness, Schedule
 
-__all__ = ["IdealActuator", "IdealActuatorConfig", "Saturation", "SaturationConfig"]
+__all__ = [
+    "ActuatorChain",
+    "Bias",
+    "BiasConfig",
+    "Effectiveness",
+    "EffectivenessConfig",
+    "RateLimit",
+    "RateLimitConfig",
+    "Saturation",
+    "SaturationConfig",
+    "Schedule",
+]

@@ -117,7 +117,7 @@ def check_plant(plant: Any) -> None:
 
 
 def _sample_obs(plant: Any, x: jax.Array) -> Measurement:
-    return Measurement(value=plant.output(x), age=jnp.zeros((), dtype=jnp.int32))
+    return Measurement.exact(plant.output(x))
 
 
 def check_controller(controller: Any, plant: Any) -> None:
@@ -162,21 +162,31 @@ def check_controller(controller: Any, plant: Any) -> None:
 def check_sensor(sensor: Any, plant: Any) -> None:
     """Check ``sensor`` against the ``Sensor`` protocol on outputs of ``plant``.
 
-    Rules: a stable state structure; a ``Measurement`` of shape ``(n_output,)`` with an
-    integer age ``>= 0``; the same key gives the same measurement, jitted or eager.
+    Rules: a stable state structure; a ``Measurement`` whose value and noise have shape
+    ``(n_output,)`` with an integer age ``>= 0``; the same key gives the same measurement,
+    jitted or eager; ten steps inside ``lax.scan`` keep the state structure.
     """
     name = type(sensor).__name__
     s0 = sensor.init(jax.random.key(0))
-    y = plant.output(jnp.asarray(sample_states(plant)[0]))
+    y = Measurement.exact(plant.output(jnp.asarray(sample_states(plant)[0])))
     t, key = jnp.float64(0.0), jax.random.key(1)
     s1, meas = sensor.step(s0, y, t, key)
     _require(_same_structure(s0, s1), f"{name}.step changes its state's structure, shape or dtype")
     _require(isinstance(meas, Measurement), f"{name}.step must return a Measurement")
-    _require(jnp.shape(meas.value) == (plant.n_output,), f"{name}: measurement shape is wrong")
+    _require(
+        jnp.shape(meas.value) == (plant.n_output,) and jnp.shape(meas.noise) == (plant.n_output,),
+        f"{name}: measurement value and noise must have shape ({plant.n_output},)",
+    )
     _require(jnp.issubdtype(jnp.result_type(meas.age), jnp.integer), f"{name}: age must be an int")
     _require(int(meas.age) >= 0, f"{name}: age must be >= 0")
     _, again = jax.jit(lambda s_, y_: sensor.step(s_, y_, t, key))(s0, y)
     _require(_close(meas, again, rtol=1e-12), f"{name}.step is not deterministic in its key")
+
+    def body(s, k):
+        return sensor.step(s, y, k * 1e-3, jax.random.fold_in(key, k))
+
+    scanned, _ = jax.lax.scan(body, s0, jnp.arange(10))
+    _require(_same_structure(s0, scanned), f"{name}.step state changes inside lax.scan")
 
 
 def check_actuator(actuator: Any, plant: Any) -> None:

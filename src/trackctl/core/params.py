@@ -24,3 +24,13 @@ def param(default: Any = None):
     if default is None:
         return eqx.field(converter=as_float64)
     return eqx.field(default=default, converter=as_float64)
+
+
+def as_int32(value: Any):
+    """Convert an integer parameter (counts, lags in periods) to an int32 array."""
+    return jnp.asarray(value, dtype=jnp.int32)
+
+
+def int_param():
+    """A required int32 array field of an ``equinox.Module``, converted on construction."""
+    return eqx.field(converter=as_int32)

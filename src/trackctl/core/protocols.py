@@ -58,20 +58,25 @@ class Controller(Protocol):
 
 @runtime_checkable
 class Sensor(Protocol):
-    """A measurement chain from the plant output to the controller."""
+    """A measurement stage, or a chain of them, between the plant output and the controller.
+
+    The loop hands the true output in as ``Measurement.exact(y)``; each stage transforms a
+    measurement (quantizes, adds noise, delays, estimates rates) so stages compose in any
+    order and a chain of stages is itself a ``Sensor``.
+    """
 
     def init(self, key: jax.Array) -> State:
         """Initial sensor state (delay buffers, filter memories, noise states)."""
 
     def step(
-        self, state: State, y: jax.Array, t: jax.Array, key: jax.Array
+        self, state: State, meas: Measurement, t: jax.Array, key: jax.Array
     ) -> tuple[State, Measurement]:
-        """Measure the true output ``y`` at time ``t`` (s); ``key`` drives any noise."""
+        """Transform ``meas`` taken at time ``t`` (s); ``key`` drives any random draw."""
 
 
 @runtime_checkable
 class Actuator(Protocol):
-    """What stands between the commanded and the applied input."""
+    """What stands between the commanded and the applied input; stages and chains alike."""
 
     def init(self, key: jax.Array) -> State:
         """Initial actuator state (previous output for rate limits, fault memories)."""

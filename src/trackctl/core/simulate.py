@@ -25,6 +25,7 @@ import numpy as np
 from trackctl.core.integrators import hold_and_integrate, steps_per_period, whole_periods
 from trackctl.core.protocols import Actuator, Controller, Plant, Sensor, Trajectory
 from trackctl.core.trace import Trace
+from trackctl.core.types import Measurement
 
 DEFAULT_STATE_BOUND = 1e6
 """Default bound on ``max |x|``; past it a run is declared unstable."""
@@ -36,6 +37,7 @@ class LoopSamples(NamedTuple):
     reference: jax.Array
     output: jax.Array
     measured: jax.Array
+    noise: jax.Array
     measurement_age: jax.Array
     state: jax.Array
     command: jax.Array
@@ -109,7 +111,7 @@ def closed_loop(
         t = k * sample_time
         ref = trajectory.reference(t)
         y = plant.output(x)
-        s_new, meas = sensor.step(s_state, y, t, jax.random.fold_in(k_loop, k))
+        s_new, meas = sensor.step(s_state, Measurement.exact(y), t, jax.random.fold_in(k_loop, k))
         c_new, u_cmd = controller.step(c_state, meas, ref)
         a_new, u = actuator.apply(a_state, u_cmd, t)
         x_new = hold_and_integrate(plant, t, x, u, h, substeps)
@@ -130,6 +132,7 @@ def closed_loop(
                 ref.pos,
                 y,
                 meas.value,
+                meas.noise,
                 jnp.asarray(meas.age, dtype=jnp.float64)[None],
                 x,
                 jnp.where(alive, u, zero_u),
@@ -153,6 +156,7 @@ def _unpack(rows: jax.Array, plant: Plant) -> LoopSamples:
         plant.n_tracked,
         plant.n_output,
         plant.n_output,
+        plant.n_output,
         1,
         plant.n_state,
         plant.n_input,
@@ -160,13 +164,14 @@ def _unpack(rows: jax.Array, plant: Plant) -> LoopSamples:
         1,
     ]
     cuts = [sum(widths[:i]) for i in range(len(widths) + 1)]
-    ref, y, meas, age, x, u, u_cmd, valid = (
+    ref, y, meas, noise, age, x, u, u_cmd, valid = (
         rows[:, a:b] for a, b in zip(cuts[:-1], cuts[1:], strict=True)
     )
     return LoopSamples(
         reference=ref,
         output=y,
         measured=meas,
+        noise=noise,
         measurement_age=age[:, 0].astype(jnp.int32),
         state=x,
         command=u,
@@ -201,9 +206,9 @@ def simulate(
     controller : Controller
     trajectory : Trajectory
     sensor : Sensor, optional
-        Measurement chain; ideal (exact, age 0) when omitted.
+        Measurement chain; ideal (an empty chain: exact, age 0) when omitted.
     actuator : Actuator, optional
-        Actuation chain; ideal (``u`` applied as commanded) when omitted.
+        Actuation chain; ideal (an empty chain: ``u`` applied as commanded) when omitted.
     sample_time : float
         Control period (s).
     duration : float
@@ -222,8 +227,8 @@ def simulate(
     ValueError
         If the timing relations do not hold (both numbers are named).
     """
-    from trackctl.actuation.ideal import IdealActuator
-    from trackctl.sensing.ideal import IdealSensor
+    from trackctl.actuation.chain import ActuatorChain
+    from trackctl.sensing.chain import SensorChain
 
     substeps = steps_per_period(sample_time, sample_time if plant_step is None else plant_step)
     n_periods = whole_periods(duration, sample_time)
@@ -233,8 +238,8 @@ def simulate(
         plant,
         controller,
         trajectory,
-        IdealSensor() if sensor is None else sensor,
-        IdealActuator() if actuator is None else actuator,
+        SensorChain() if sensor is None else sensor,
+        ActuatorChain() if actuator is None else actuator,
         jnp.asarray(x0, dtype=jnp.float64),
         jax.random.key(seed),
         sample_time=sample_time,
@@ -255,6 +260,7 @@ def to_trace(result: LoopResult, plant: Plant, sample_time: float) -> Trace:
         reference=np.asarray(s.reference),
         output=np.asarray(s.output),
         measured=np.asarray(s.measured),
+        noise=np.asarray(s.noise),
         measurement_age=np.asarray(s.measurement_age),
         state=np.asarray(s.state),
         command=np.asarray(s.command),

@@ -22,6 +22,9 @@ class Trace:
         True plant output ``Plant.output(x)`` at the start of the period.
     measured : np.ndarray, shape (N, m)
         What the sensor chain delivered to the controller.
+    noise : np.ndarray, shape (N, m)
+        The additive noise contained in ``measured`` (white and AR(1) draws, delayed with
+        the sample they were added to).
     measurement_age : np.ndarray, shape (N,), int
         Age of that measurement in control periods.
     state : np.ndarray, shape (N, n_state)
@@ -46,6 +49,7 @@ class Trace:
     reference: np.ndarray
     output: np.ndarray
     measured: np.ndarray
+    noise: np.ndarray
     measurement_age: np.ndarray
     state: np.ndarray
     command: np.ndarray
@@ -71,6 +75,7 @@ class Trace:
         for signal, data, key in (
             ("output", self.output, "output"),
             ("measured", self.measured, "output"),
+            ("noise", self.noise, "output"),
             ("state", self.state, "state"),
             ("command", self.command, "input"),
             ("commanded", self.commanded, "input"),

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import equinox as eqx
 import jax
+import jax.numpy as jnp
 
 
 class Reference(eqx.Module):
@@ -37,7 +38,16 @@ class Measurement(eqx.Module):
     age : jax.Array, shape (), int
         How many control periods old the sample is (0: taken this period). The controller
         may use it (a lag-aware predictor) or ignore it.
+    noise : jax.Array, shape (m,)
+        The additive noise contained in ``value`` (recorded in the trace; a controller must
+        not use it).
     """
 
     value: jax.Array
     age: jax.Array
+    noise: jax.Array
+
+    @classmethod
+    def exact(cls, y: jax.Array) -> Measurement:
+        """The true output as an undelayed, noise-free measurement: what enters a sensor chain."""
+        return cls(value=y, age=jnp.zeros((), dtype=jnp.int32), noise=jnp.zeros_like(y))

@@ -11,15 +11,14 @@ from pydantic import BaseModel, ValidationError
 
 from trackctl import registry
 from trackctl.errors import ScenarioError
+from trackctl.scenarios.chain import ChainConfig
 from trackctl.scenarios.schema import Scenario, ScenarioFile
 
-COMPONENT_TABLES = {
-    "plant": "plant",
-    "trajectory": "trajectory",
-    "sensor": "sensor",
-    "actuator": "actuator",
-}
+COMPONENT_TABLES = {"plant": "plant", "trajectory": "trajectory"}
 """Top-level scenario tables holding one component, and the registry kind of each."""
+
+CHAIN_TABLES = ("sensor", "actuator")
+"""Top-level scenario tables holding a chain of named stages of that registry kind."""
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:
@@ -116,6 +115,33 @@ def component(kind: str, table: Any, source: str, prefix: str) -> registry.Compo
     return validate_table(cls, table, source, prefix)
 
 
+def chain(kind: str, table: dict[str, Any], source: str, prefix: str) -> ChainConfig:
+    """Validate a table of named stages (``[sensor.lag] kind = "lag"``) with optional ``order``."""
+    stages = {k: v for k, v in table.items() if k != "order"}
+    for name, stage in stages.items():
+        if not isinstance(stage, dict):
+            raise ScenarioError(
+                source,
+                f"{prefix}.{name}",
+                f"expected a stage table with a kind, e.g. [{prefix}.{name}] kind = "
+                f"{registry.names(kind)[0]!r} (stages: {', '.join(registry.names(kind))}), "
+                f"got {stage!r}",
+            )
+    order = table.get("order", list(stages))
+    if not isinstance(order, list) or sorted(map(str, order)) != sorted(stages):
+        raise ScenarioError(
+            source,
+            f"{prefix}.order",
+            f"must list each stage once; stages are {', '.join(stages) or 'none'}, got {order!r}",
+        )
+    return ChainConfig(
+        kind=kind,
+        stages=tuple(
+            (name, component(kind, stages[name], source, f"{prefix}.{name}")) for name in order
+        ),
+    )
+
+
 def validate(raw: dict[str, Any], source: str) -> Scenario:
     """Validate a scenario table (after overrides) into a ``Scenario``.
 
@@ -125,10 +151,12 @@ def validate(raw: dict[str, Any], source: str) -> Scenario:
         Naming ``source``, the dotted key and what was expected.
     """
     top = cast(ScenarioFile, validate_table(ScenarioFile, raw, source, ""))
-    parts = {
+    parts: dict[str, Any] = {
         field: component(kind, getattr(top, field), source, field)
         for field, kind in COMPONENT_TABLES.items()
     }
+    for field in CHAIN_TABLES:
+        parts[field] = chain(field, getattr(top, field), source, field)
     plant_table = top.plant
     nominal_table = dict(top.nominal)
     if nominal_table.get("kind", plant_table["kind"]) == plant_table["kind"]:

@@ -14,7 +14,10 @@ A scenario file (TOML) has these top-level keys::
                                differ (model error is always written out); with a different
                                kind, a complete model of its own
     [trajectory]               kind + parameters
-    [sensor], [actuator]       kind + parameters (ideal when omitted)
+    [sensor.NAME]              sensor stages (quantizer, noise, lag, velocity), applied in
+                               file order or as listed in sensor.order; none: ideal
+    [actuator.NAME]            actuator stages (saturation, rate_limit, effectiveness, bias),
+                               applied to the command in order; none: ideal
     [controllers.NAME]         kind + gains, one table per compared controller
     [metrics]                  final_window (s) for final_max
     [published]                the paper's numbers for side-by-side display only
@@ -28,6 +31,7 @@ from annotated_types import Gt, MinLen
 from pydantic import BaseModel, ConfigDict, Field
 
 from trackctl.registry import ComponentConfig
+from trackctl.scenarios.chain import ChainConfig
 from trackctl.scenarios.units import Time
 
 PositiveTime = Annotated[Time, Gt(0)]
@@ -59,8 +63,8 @@ class ScenarioFile(Strict):
     plant: dict[str, Any]
     nominal: dict[str, Any] = Field(default_factory=dict)
     trajectory: dict[str, Any]
-    sensor: dict[str, Any] = Field(default_factory=lambda: {"kind": "ideal"})
-    actuator: dict[str, Any] = Field(default_factory=lambda: {"kind": "ideal"})
+    sensor: dict[str, Any] = Field(default_factory=dict)
+    actuator: dict[str, Any] = Field(default_factory=dict)
     controllers: Annotated[dict[str, dict[str, Any]], MinLen(1)]
     metrics: MetricsConfig = Field(default_factory=MetricsConfig)
     published: dict[str, Any] = Field(default_factory=dict)
@@ -88,8 +92,8 @@ class Scenario(Strict):
     plant: ComponentConfig
     nominal: ComponentConfig
     trajectory: ComponentConfig
-    sensor: ComponentConfig
-    actuator: ComponentConfig
+    sensor: ChainConfig
+    actuator: ChainConfig
     controllers: dict[str, ComponentConfig]
     metrics: MetricsConfig
     published: dict[str, Any]
