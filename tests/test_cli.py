@@ -75,3 +75,22 @@ def test_seed_option_is_reported():
 def test_list_shows_the_demo():
     result = runner.invoke(app, ["list"])
     assert result.exit_code == 0 and "planar2-ctc" in result.stdout
+
+
+def test_sensing_json_is_seeded():
+    args = ["run", "planar2-sensing", "--set", "duration=1.0", "--json"]
+    a, b, c = (runner.invoke(app, [*args, "--seed", s]) for s in ("3", "3", "4"))
+    assert a.exit_code == 0, a.output
+    assert a.stdout == b.stdout
+    ma = {x["name"]: x["metrics"]["rms"] for x in json.loads(a.stdout)["controllers"]}
+    mc = {x["name"]: x["metrics"]["rms"] for x in json.loads(c.stdout)["controllers"]}
+    assert set(ma) == {"pd", "pid", "ctc"} and ma != mc
+
+
+def test_lag_probabilities_must_sum_to_one():
+    result = runner.invoke(
+        app, ["run", "planar2-sensing", "--set", "sensor.lag.probabilities=[0.5,0.6]", "--json"]
+    )
+    assert result.exit_code == 2
+    assert "sensor.lag" in result.stderr and "probabilities must sum to 1" in result.stderr
+    assert result.stdout == ""

@@ -92,3 +92,67 @@ def test_toml_syntax_error_names_file(tmp_path):
 def test_unknown_scenario_lists_bundled():
     with pytest.raises(ScenarioError, match="planar2-ctc"):
         scenarios.find("no-such-scenario")
+
+
+def load_sensing(*overrides):
+    return scenarios.load_named("planar2-sensing", list(overrides))
+
+
+BAD_CHAINS = [
+    (["sensor.noise=3"], "sensor.noise", "expected a stage table with a kind"),
+    (["sensor.order=['lag']"], "sensor.order", "must list each stage once"),
+    (["sensor.lag.kind='lagg'"], "sensor.lag.kind", "unknown sensor kind 'lagg'"),
+    (["sensor.lag.delay=3"], "sensor.lag.delay", "unknown key 'delay'"),
+    (["sensor.lag.probabilities=[0.5,0.6]"], "sensor.lag", "probabilities must sum to 1"),
+    (["sensor.encoder.channels=[0,7]"], "sensor.encoder.channels", "channel 7 does not exist"),
+    (["sensor.encoder.resolution=0.001"], "sensor.encoder.resolution", "exactly one of"),
+    (["sensor.noise.alpha=1.0"], "sensor.noise.alpha", "less than 1"),
+    (["sensor.velocity.cutoff='30 kg'"], "sensor.velocity.cutoff", "not a angular_frequency unit"),
+    (
+        ["sensor.velocity.method='lowpass'", "sensor.velocity.cutoff=-1"],
+        "sensor.velocity.cutoff",
+        "greater than 0",
+    ),
+    (
+        ["sensor.lag.serious=[{start=0.8, stop=0.8205, lag=0.2}]"],
+        "sensor.lag.serious[0].stop",
+        "whole number of control periods",
+    ),
+    (
+        ["actuator.limit.limit=[1,2,3]"],
+        "actuator.limit.limit",
+        "expected 2 values (one per input), got 3",
+    ),
+    (
+        ["actuator.fault={kind='effectiveness', events=[{t=8.0, channel=2, value=0.2}]}"],
+        "actuator.fault.events[0].channel",
+        "channel 2 does not exist",
+    ),
+    (
+        ["actuator.fault={kind='effectiveness', events=[{t=8.0, value=1.5}]}"],
+        "actuator.fault.events[0].value",
+        "must lie in [0, 1]",
+    ),
+]
+
+
+@pytest.mark.parametrize(
+    "overrides, key, message", BAD_CHAINS, ids=[b[1] + ":" + b[2][:20] for b in BAD_CHAINS]
+)
+def test_bad_chain_input_names_file_key_and_expectation(overrides, key, message):
+    with pytest.raises(ScenarioError) as err:
+        scenarios.build(load_sensing(*overrides))
+    text = str(err.value)
+    assert err.value.key == key, text
+    assert message in text, text
+    assert text.startswith("planar2-sensing.toml") and "\n" not in text
+
+
+def test_chain_order_key_reorders_stages():
+    s = load_sensing("sensor.order=['lag', 'noise', 'encoder', 'velocity']")
+    assert [name for name, _ in s.sensor.stages] == ["lag", "noise", "encoder", "velocity"]
+
+
+def test_empty_tables_mean_ideal_sensing():
+    parts = scenarios.build(load_sensing("sensor={}", "actuator={}"))
+    assert parts.sensor.stages == () and parts.actuator.stages == ()

@@ -59,10 +59,20 @@ def apply_overrides(raw: dict[str, Any], overrides: list[str]) -> dict[str, Any]
     return out
 
 
+_TYPE_TAGS = {"float", "int", "str", "bool", "list", "dict", "none"}
+
+
+def _is_union_tag(part: Any) -> bool:
+    """Pydantic names the union member it tried (``constrained-float``, ``list[float]``)."""
+    return isinstance(part, str) and (not part.isidentifier() or part in _TYPE_TAGS)
+
+
 def dotted(loc: tuple[Any, ...]) -> str:
-    """``("terms", 0, "amplitude")`` as ``"terms[0].amplitude"``."""
+    """``("terms", 0, "amplitude")`` as ``"terms[0].amplitude"``, union tags left out."""
     key = ""
     for part in loc:
+        if _is_union_tag(part):
+            continue
         key += f"[{part}]" if isinstance(part, int) else (f".{part}" if key else str(part))
     return key
 
@@ -80,6 +90,8 @@ def _describe(error: dict[str, Any], model: type[BaseModel]) -> tuple[str, str]:
     if kind == "missing":
         return key, "required key is missing"
     message = error["msg"].removeprefix("Value error, ")
+    if not error["loc"]:
+        return key, message
     return key, f"{message} (got {error.get('input')!r})"
 
 

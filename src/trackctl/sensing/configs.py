@@ -128,14 +128,17 @@ class LagConfig(ComponentConfig):
 
     @model_validator(mode="after")
     def _distribution(self):
-        if len(self.periods) != len(self.probabilities):
-            raise ValueError(
-                f"periods has {len(self.periods)} values but probabilities has "
-                f"{len(self.probabilities)}: one probability per lag is expected"
-            )
+        problems = []
         total = sum(self.probabilities)
         if abs(total - 1.0) > 1e-9:
-            raise ValueError(f"probabilities must sum to 1, they sum to {total:.6g}")
+            problems.append(f"probabilities must sum to 1, they sum to {total:.6g}")
+        if len(self.periods) != len(self.probabilities):
+            problems.append(
+                f"periods has {len(self.periods)} values but probabilities has "
+                f"{len(self.probabilities)} (one probability per lag)"
+            )
+        if problems:
+            raise ValueError("; ".join(problems))
         return self
 
     def build(self, plant: Any, sample_time: float) -> StochasticLag:
