@@ -52,8 +52,8 @@ BAD = [
     (["plant.no_such_key=1"], "plant.no_such_key", "unknown key 'no_such_key'"),
     (["no_such_top=1"], "no_such_top", "unknown key"),
     (["controllers.pd.kq=1"], "controllers.pd.kq", "unknown key 'kq'"),
-    (["trajectory.amplitude=['30 deg', '45 kg']"], "trajectory.amplitude", "not a angle unit"),
-    (["sample_time='1 kg'"], "sample_time", "not a time unit"),
+    (["trajectory.amplitude=['30 deg', '45 kg']"], "trajectory.amplitude", "not a unit of angle"),
+    (["sample_time='1 kg'"], "sample_time", "not a unit of time"),
     (["plant.payload='heavy'"], "plant.payload", "expected a number"),
     (["plant.payload=-1"], "plant.payload", "greater than or equal to 0"),
     (["plant.friction=[0.1]"], "plant.friction", "at least 2"),
@@ -71,17 +71,6 @@ BAD = [
 ]
 
 
-@pytest.mark.parametrize("overrides, key, message", BAD, ids=[b[1] + ":" + b[2][:20] for b in BAD])
-def test_bad_input_names_file_key_and_expectation(overrides, key, message):
-    with pytest.raises(ScenarioError) as err:
-        scenarios.build(load(*overrides))
-    text = str(err.value)
-    assert err.value.key == key, text
-    assert message in text, text
-    assert text.startswith("planar2-ctc.toml"), text
-    assert "\n" not in text
-
-
 def test_toml_syntax_error_names_file(tmp_path):
     bad = tmp_path / "broken.toml"
     bad.write_text("name = \n")
@@ -94,10 +83,6 @@ def test_unknown_scenario_lists_bundled():
         scenarios.find("no-such-scenario")
 
 
-def load_sensing(*overrides):
-    return scenarios.load_named("planar2-sensing", list(overrides))
-
-
 BAD_CHAINS = [
     (["sensor.noise=3"], "sensor.noise", "expected a stage table with a kind"),
     (["sensor.order=['lag']"], "sensor.order", "must list each stage once"),
@@ -107,7 +92,11 @@ BAD_CHAINS = [
     (["sensor.encoder.channels=[0,7]"], "sensor.encoder.channels", "channel 7 does not exist"),
     (["sensor.encoder.resolution=0.001"], "sensor.encoder.resolution", "exactly one of"),
     (["sensor.noise.alpha=1.0"], "sensor.noise.alpha", "less than 1"),
-    (["sensor.velocity.cutoff='30 kg'"], "sensor.velocity.cutoff", "not a angular_frequency unit"),
+    (
+        ["sensor.velocity.cutoff='30 kg'"],
+        "sensor.velocity.cutoff",
+        "not a unit of angular frequency",
+    ),
     (
         ["sensor.velocity.method='lowpass'", "sensor.velocity.cutoff=-1"],
         "sensor.velocity.cutoff",
@@ -136,23 +125,29 @@ BAD_CHAINS = [
 ]
 
 
+CASES = [("planar2-ctc", *row) for row in BAD] + [("planar2-sensing", *row) for row in BAD_CHAINS]
+
+
 @pytest.mark.parametrize(
-    "overrides, key, message", BAD_CHAINS, ids=[b[1] + ":" + b[2][:20] for b in BAD_CHAINS]
+    "name, overrides, key, message", CASES, ids=[f"{c[2]}:{c[3][:20]}" for c in CASES]
 )
-def test_bad_chain_input_names_file_key_and_expectation(overrides, key, message):
+def test_bad_input_names_file_key_and_expectation(name, overrides, key, message):
     with pytest.raises(ScenarioError) as err:
-        scenarios.build(load_sensing(*overrides))
+        scenarios.build(scenarios.load_named(name, overrides))
     text = str(err.value)
     assert err.value.key == key, text
     assert message in text, text
-    assert text.startswith("planar2-sensing.toml") and "\n" not in text
+    assert text.startswith(f"{name}.toml"), text
+    assert "\n" not in text
 
 
 def test_chain_order_key_reorders_stages():
-    s = load_sensing("sensor.order=['lag', 'noise', 'encoder', 'velocity']")
+    s = scenarios.load_named(
+        "planar2-sensing", ["sensor.order=['lag', 'noise', 'encoder', 'velocity']"]
+    )
     assert [name for name, _ in s.sensor.stages] == ["lag", "noise", "encoder", "velocity"]
 
 
 def test_empty_tables_mean_ideal_sensing():
-    parts = scenarios.build(load_sensing("sensor={}", "actuator={}"))
+    parts = scenarios.build(scenarios.load_named("planar2-sensing", ["sensor={}", "actuator={}"]))
     assert parts.sensor.stages == () and parts.actuator.stages == ()

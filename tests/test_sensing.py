@@ -33,6 +33,14 @@ def scan_stage(stage, values, ts=1e-3, seed=0):
     return jax.lax.scan(body, stage.init(init_key), jnp.arange(len(values)))[1]
 
 
+def ctc_trace(sensor_overrides, duration=1.0):
+    """The computed-torque trace of planar2-sensing with only the given sensor stages."""
+    scenario = load_named(
+        "planar2-sensing", ["sensor={}", *sensor_overrides, f"duration={duration}"]
+    )
+    return next(r for r in run(scenario).runs if r.name == "ctc").trace
+
+
 def test_lag_frequencies_match_table_2():
     """20 000 draws: chi-square goodness of fit against 000 Table 2, p > 0.001."""
     lag = LagConfig(**TABLE2).build(_Plant, 1e-3)
@@ -46,18 +54,14 @@ def test_lag_frequencies_match_table_2():
 
 def test_controller_sees_exactly_the_sample_n_periods_earlier():
     """planar2 run with only the lag stage: measured[k] == output[k − age[k]] bit for bit."""
-    scenario = load_named(
-        "planar2-sensing",
+    trace = ctc_trace(
         [
-            "sensor={}",
             "sensor.lag.kind='lag'",
             "sensor.lag.periods=[1,2,3,4,5,6]",
             "sensor.lag.probabilities=[0.1,0.1,0.2,0.3,0.2,0.1]",
             "sensor.lag.serious=[{start=0.3, stop=0.32, lag=0.2}]",
-            "duration=1.0",
-        ],
+        ]
     )
-    trace = next(r for r in run(scenario).runs if r.name == "ctc").trace
     k = np.arange(len(trace.time))
     age = trace.measurement_age
     np.testing.assert_array_equal(trace.measured, trace.output[k - age])
@@ -132,16 +136,13 @@ def test_sensing_scenario_is_deterministic_per_seed_and_differs_across_seeds():
 def test_trace_records_the_noise_that_travels_with_each_sample():
     """AR(1) noise then lag: measured[k] − noise[k] == output[k − age[k]] (to 1e-15), and the
     noise sequence in sample order is the AR(1) draw (lag-1 correlation 0.8 ± 0.05)."""
-    scenario = load_named(
-        "planar2-sensing",
+    trace = ctc_trace(
         [
-            "sensor={}",
             "sensor.noise={kind='ar1_noise', alpha=0.8, std=6e-4}",
             "sensor.lag={kind='lag', periods=[1,2,3], probabilities=[0.3,0.4,0.3]}",
-            "duration=5.0",
         ],
+        duration=5.0,
     )
-    trace = next(r for r in run(scenario).runs if r.name == "ctc").trace
     k = np.arange(len(trace.time))
     source = k - trace.measurement_age
     np.testing.assert_allclose(trace.measured - trace.noise, trace.output[source], atol=1e-15)

@@ -43,13 +43,14 @@ def to_si(value: Any, dimension: str) -> Any:
     parts = value.strip().split()
     if len(parts) != 2:
         raise ValueError(
-            f"expected a number or '<number> <unit>' with a {dimension} unit "
+            f"expected a number or '<number> <unit>' with a unit of {dimension.replace('_', ' ')} "
             f"({', '.join(accepted)}), got {value!r}"
         )
     number, unit = parts
     if unit not in accepted:
         raise ValueError(
-            f"unit {unit!r} is not a {dimension} unit; expected one of {', '.join(accepted)}"
+            f"{unit!r} is not a unit of {dimension.replace('_', ' ')}; "
+            f"expected one of {', '.join(accepted)}"
         )
     try:
         return float(number) * accepted[unit]
