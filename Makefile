@@ -1,12 +1,15 @@
-# trackctl: `make demo` runs the demo scenario, `make test` the test suite.
-# Both create .venv (Python 3.11+) and install the package with its dev extra first.
+# trackctl: `make demo` reproduces the bundled studies into out/report, `make test` runs the
+# test suite. Both create .venv (Python 3.11+) and install the package with its dev extra
+# first; `make test` also installs Debian's chromium for the report's browser test.
 
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: demo test lint bench clean
+DEMO_SCENARIOS := planar2-ctc planar2-sensing
+
+.PHONY: demo test lint bench chromium clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -14,9 +17,14 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/trackctl run planar2-ctc --out out/planar2-ctc
+	$(BIN)/trackctl reproduce $(DEMO_SCENARIOS) --out out/report
 
-test: $(STAMP)
+chromium:
+	@command -v chromium >/dev/null 2>&1 || { \
+		echo "installing Debian's chromium for the report's browser test"; \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; }
+
+test: $(STAMP) chromium
 	$(BIN)/python -m pytest -q
 
 lint: $(STAMP)

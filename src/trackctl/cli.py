@@ -2,6 +2,7 @@
 
     trackctl list
     trackctl run NAME [--set KEY=VALUE]... [--seed N] [--out DIR] [--json]
+    trackctl reproduce [NAME]... [--out DIR]
 
 Bad input (an unknown scenario, key, unit or shape) exits with status 2 and one line on
 stderr naming the file, the key and what was expected.
@@ -56,7 +57,10 @@ def run_scenario(
         ),
     ] = None,
     seed: Annotated[int | None, typer.Option(help="Run seed (default: the scenario's).")] = None,
-    out: Annotated[Path | None, typer.Option(help="Folder for figures (default out/NAME).")] = None,
+    out: Annotated[
+        Path | None,
+        typer.Option(help="Folder for figures and results.duckdb (figures default: out/NAME)."),
+    ] = None,
     as_json: Annotated[
         bool, typer.Option("--json", help="Print one JSON object, nothing else.")
     ] = False,
@@ -84,6 +88,12 @@ def run_scenario(
         from trackctl.report.figures import scenario_figures
 
         figures = scenario_figures(result, out or Path("out") / scenario.name)
+    if out is not None:
+        from trackctl import store
+
+        with store.open(out / "results.duckdb") as db:
+            for r in result.runs:
+                db.record(scenario, result.seed, r)
     if as_json:
         sys.stdout.write(
             json.dumps(result.to_json(), allow_nan=False, default=_json_default) + "\n"
@@ -103,6 +113,57 @@ def run_scenario(
     stdout.print(table)
     for path in figures:
         stdout.print(f"figure: {path}")
+
+
+@app.command("reproduce")
+def reproduce_studies(
+    names: Annotated[
+        list[str] | None,
+        typer.Argument(help="Scenarios to reproduce (default: every paper scenario)."),
+    ] = None,
+    out: Annotated[
+        Path, typer.Option(help="Folder for report.html, results.duckdb, traces/.")
+    ] = Path("out/report"),
+) -> None:
+    """Rerun studies, record every run, and write the side-by-side report."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from trackctl.errors import ScenarioError
+    from trackctl.reproduce import paper_scenarios, reproduce
+    from trackctl.scenarios import find
+
+    selected = list(names or []) or paper_scenarios()
+    if not selected:
+        _fail("no paper scenario has landed yet; name scenarios to reproduce (trackctl list)")
+    try:
+        for name in selected:
+            find(name)
+    except ScenarioError as exc:
+        _fail(str(exc))
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed} runs"),
+        TimeElapsedColumn(),
+        console=stderr,
+    ) as progress:
+        task = progress.add_task("reproducing", total=None)
+
+        def on_event(message: str) -> None:
+            progress.update(task, advance=1, description=message)
+
+        studies, report = reproduce(selected, out, on_event)
+    verdicts = [v for s in studies for v in s.verdicts]
+    failures = [f for s in studies for f in s.failures]
+    stdout.print(
+        f"{len(studies)} studies, {sum(len(s.runs) for s in studies)} runs; "
+        f"{sum(v.holds is True for v in verdicts)} of {len(verdicts)} published comparisons hold"
+    )
+    for failure in failures:
+        stderr.print(f"[bold red]failed:[/] {failure}", highlight=False, soft_wrap=True)
+    stdout.print(f"report: {report}")
+    if failures:
+        raise typer.Exit(1)
 
 
 def _json_default(value):

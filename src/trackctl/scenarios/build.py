@@ -112,11 +112,34 @@ class ScenarioResult:
                     "diverged_at": run.trace.diverged_at,
                     "metrics": None if run.metrics is None else run.metrics.composite,
                     "metrics_per_channel": None if run.metrics is None else run.metrics.per_channel,
-                    "published": published.get(run.name, {}),
+                    "published": published.values.get(run.name, {}),
                 }
                 for run in self.runs
             ],
         }
+
+
+def run_controller(scenario: Scenario, parts: Components, name: str, seed: int) -> ControllerRun:
+    """Run one of the scenario's controllers on its built components."""
+    start = time.perf_counter()
+    trace = simulate(
+        parts.plant,
+        parts.controllers[name],
+        parts.trajectory,
+        sensor=parts.sensor,
+        actuator=parts.actuator,
+        sample_time=scenario.sample_time,
+        duration=scenario.duration,
+        plant_step=scenario.plant_step,
+        seed=seed,
+        state_bound=scenario.state_bound,
+    )
+    return ControllerRun(
+        name=name,
+        trace=trace,
+        metrics=run_metrics(trace, scenario.metrics.final_window),
+        wall_time=time.perf_counter() - start,
+    )
 
 
 def run(scenario: Scenario, seed: int | None = None, on_run=None) -> ScenarioResult:
@@ -133,26 +156,8 @@ def run(scenario: Scenario, seed: int | None = None, on_run=None) -> ScenarioRes
     seed = scenario.seed if seed is None else seed
     parts = build(scenario)
     runs = []
-    for name, controller in parts.controllers.items():
-        start = time.perf_counter()
-        trace = simulate(
-            parts.plant,
-            controller,
-            parts.trajectory,
-            sensor=parts.sensor,
-            actuator=parts.actuator,
-            sample_time=scenario.sample_time,
-            duration=scenario.duration,
-            plant_step=scenario.plant_step,
-            seed=seed,
-            state_bound=scenario.state_bound,
-        )
-        result = ControllerRun(
-            name=name,
-            trace=trace,
-            metrics=run_metrics(trace, scenario.metrics.final_window),
-            wall_time=time.perf_counter() - start,
-        )
+    for name in parts.controllers:
+        result = run_controller(scenario, parts, name, seed)
         runs.append(result)
         if on_run is not None:
             on_run(result)

@@ -191,6 +191,7 @@ def validate(raw: dict[str, Any], source: str) -> Scenario:
         assumptions=top.assumptions,
         controllers=controllers,
         metrics=top.metrics,
+        study=top.study,
         published=top.published,
         **parts,
     )

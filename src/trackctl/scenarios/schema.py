@@ -20,7 +20,10 @@ A scenario file (TOML) has these top-level keys::
                                applied to the command in order; none: ideal
     [controllers.NAME]         kind + gains, one table per compared controller
     [metrics]                  final_window (s) for final_max
-    [published]                the paper's numbers for side-by-side display only
+    study                      the paper file it reproduces (papers/NNN_....txt); a
+                               scenario with a study is a paper scenario, one without a demo
+    [published]                the paper's numbers and claims, for side-by-side display
+                               only (see trackctl.published)
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from typing import Annotated, Any
 from annotated_types import Gt, MinLen
 from pydantic import BaseModel, ConfigDict, Field
 
+from trackctl.published import Published
 from trackctl.registry import ComponentConfig
 from trackctl.scenarios.chain import ChainConfig
 from trackctl.scenarios.units import Time
@@ -67,7 +71,8 @@ class ScenarioFile(Strict):
     actuator: dict[str, Any] = Field(default_factory=dict)
     controllers: Annotated[dict[str, dict[str, Any]], MinLen(1)]
     metrics: MetricsConfig = Field(default_factory=MetricsConfig)
-    published: dict[str, Any] = Field(default_factory=dict)
+    study: str | None = None
+    published: Published = Field(default_factory=Published)
 
 
 class Scenario(Strict):
@@ -96,4 +101,5 @@ class Scenario(Strict):
     actuator: ChainConfig
     controllers: dict[str, ComponentConfig]
     metrics: MetricsConfig
-    published: dict[str, Any]
+    study: str | None
+    published: Published

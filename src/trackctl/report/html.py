@@ -1,0 +1,122 @@
+"""The reproduction report: one self-contained HTML page (figures embedded as base64)."""
+
+from __future__ import annotations
+
+import base64
+import html
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import jinja2
+
+import trackctl
+from trackctl.metrics import METRIC_KEYS
+from trackctl.store import git_revision
+
+UNITS = {"control_rms": "N·m", "chattering": "–"}
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, list):
+        return "[" + ", ".join(_fmt(v) for v in value) + "]"
+    return str(value)
+
+
+def _params(config) -> list[tuple[str, str]]:
+    return [(k, _fmt(v)) for k, v in config.model_dump().items() if k != "kind"]
+
+
+def model_error(scenario) -> list[tuple[str, str, str]]:
+    """``(parameter, true value, nominal value)`` for every parameter that differs."""
+    true, nominal = scenario.plant.model_dump(), scenario.nominal.model_dump()
+    return [(k, _fmt(true.get(k)), _fmt(nominal[k])) for k in nominal if true.get(k) != nominal[k]]
+
+
+def _study_view(study) -> dict[str, Any]:
+    s = study.scenario
+    view: dict[str, Any] = {
+        "name": study.name,
+        "failures": study.failures,
+        "wall_time": study.wall_time,
+    }
+    if s is None:
+        return view
+    measured = {r.name: r for r in study.runs}
+    rows = []
+    for name in s.controllers:
+        r = measured.get(name)
+        published = s.published.values.get(name, {})
+        cells = []
+        for key in METRIC_KEYS:
+            value = None if r is None or r.metrics is None else r.metrics.composite[key]
+            cells.append(
+                {
+                    "measured": "—" if value is None else f"{value:.4g}",
+                    "published": published.get(key),
+                }
+            )
+        rows.append(
+            {
+                "name": name,
+                "status": "failed" if r is None else r.status,
+                "diverged_at": None if r is None else r.trace.diverged_at,
+                "cells": cells,
+            }
+        )
+    view.update(
+        scenario=s,
+        study_file=s.study,
+        description=s.description,
+        timing=[
+            ("sample time", f"{s.sample_time * 1e3:g} ms"),
+            ("plant step (RK4)", f"{(s.plant_step or s.sample_time) * 1e3:g} ms"),
+            ("duration", f"{s.duration:g} s"),
+            ("seed", str(study.seed)),
+        ],
+        plant_kind=s.plant.kind,
+        plant=_params(s.plant),
+        model_error=model_error(s),
+        trajectory_kind=s.trajectory.kind,
+        trajectory=_params(s.trajectory),
+        sensor=[(name, cfg.kind, _params(cfg)) for name, cfg in s.sensor.stages],
+        actuator=[(name, cfg.kind, _params(cfg)) for name, cfg in s.actuator.stages],
+        controllers=[(name, cfg.kind, _params(cfg)) for name, cfg in s.controllers.items()],
+        assumptions=s.assumptions,
+        figures=[(p.stem, base64.b64encode(p.read_bytes()).decode("ascii")) for p in study.figures],
+        metric_keys=METRIC_KEYS,
+        rows=rows,
+        source=s.published.source,
+        verdicts=study.verdicts,
+    )
+    return view
+
+
+def render(studies) -> str:
+    """The report page for a list of ``StudyResult``."""
+    env = jinja2.Environment(
+        loader=jinja2.PackageLoader("trackctl.report", "templates"),
+        autoescape=jinja2.select_autoescape(["html", "j2"]),
+        undefined=jinja2.StrictUndefined,
+    )
+    verdicts = [v for s in studies for v in s.verdicts]
+    return env.get_template("report.html.j2").render(
+        studies=[_study_view(s) for s in studies],
+        holding=sum(v.holds is True for v in verdicts),
+        failing=sum(v.holds is False for v in verdicts),
+        undecided=sum(v.holds is None for v in verdicts),
+        total=len(verdicts),
+        failures=sum(len(s.failures) for s in studies),
+        generated=datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        version=trackctl.__version__,
+        revision=git_revision(),
+        escape=html.escape,
+    )
+
+
+def write_report(studies, path: Path) -> Path:
+    """Write the report to ``path`` and return it."""
+    path.write_text(render(studies), encoding="utf-8")
+    return path
