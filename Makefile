@@ -32,7 +32,7 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check src tests
 
 bench: $(STAMP)
-	$(BIN)/python -m trackctl.bench
+	$(BIN)/trackctl bench
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

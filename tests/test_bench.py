@@ -11,3 +11,46 @@ def test_numpy_anchor_matches_jitted_loop():
     scenario = load_named("planar2-ctc", ["duration=1.0"])
     jitted = next(r for r in run(scenario).runs if r.name == "ctc").trace.state
     np.testing.assert_allclose(numpy_ctc_loop(scenario), jitted, rtol=1e-9, atol=1e-9)
+
+
+def test_compiled_step_equals_the_step():
+    import jax
+    import jax.numpy as jnp
+
+    from trackctl.core.realtime import compiled_step
+    from trackctl.core.types import Measurement, Reference
+    from trackctl.scenarios import build
+
+    parts = build(load_named("planar2-ctc"))
+    ctrl = parts.controllers["pid"]
+    ref = Reference(pos=jnp.full(2, 0.1), vel=jnp.full(2, -0.2), acc=jnp.full(2, 0.3))
+    obs = Measurement.exact(jnp.array([0.05, 0.08, -0.1, 0.2]))
+    s0 = ctrl.init(jax.random.key(0))
+    fast, slow = compiled_step(ctrl)(s0, obs, ref), ctrl.step(s0, obs, ref)
+    for a, b in zip(jax.tree_util.tree_leaves(fast), jax.tree_util.tree_leaves(slow), strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-12)
+
+
+def test_bench_quick_json_has_the_keys():
+    """``trackctl bench --quick --json``: one object with the issue's keys (about 15 s)."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from trackctl.cli import app
+
+    result = CliRunner().invoke(app, ["bench", "--quick", "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    for key in (
+        "single_steps_per_s",
+        "batch_arm_steps_per_s",
+        "step_latency_us",
+        "compile_s",
+        "anchors",
+        "ratios",
+    ):
+        assert key in data
+    assert data["single_steps_per_s"]["planar2_ctc"]["median"] > 0
+    assert set(data["step_latency_us"]) == {"ctc", "pd", "pd_gravity", "pid"}
+    assert data["anchors"]["numpy_planar2_ctc_steps_per_s"] > 0

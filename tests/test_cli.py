@@ -94,3 +94,19 @@ def test_lag_probabilities_must_sum_to_one():
     assert result.exit_code == 2
     assert "sensor.lag" in result.stderr and "probabilities must sum to 1" in result.stderr
     assert result.stdout == ""
+
+
+def test_run_with_out_records_into_the_store(tmp_path):
+    result = runner.invoke(
+        app, ["run", "planar2-ctc", "--set", "duration=0.5", "--out", str(tmp_path)]
+    )
+    assert result.exit_code == 0, result.output
+    from trackctl import store
+
+    with store.open(tmp_path / "results.duckdb") as db:
+        runs = db.runs()
+        assert sorted(runs.controller) == ["ctc", "pd", "pid"]
+        assert (
+            set(runs.scenario) == {"planar2-ctc"}
+            and len(list(db.traces_dir.glob("*.parquet"))) == 3
+        )

@@ -68,3 +68,21 @@ def test_starts_on_reference_and_trace_shapes():
 def test_bad_timing_raises_at_build():
     with pytest.raises(ValueError, match="integer multiple"):
         run(plant_step=3e-4)
+
+
+def test_unrecorded_loop_keeps_final_state_and_squared_error():
+    """record=False returns the same final state and Σe² as the recorded loop (1e-12)."""
+    import jax
+
+    from trackctl.actuation.chain import ActuatorChain
+    from trackctl.core.simulate import closed_loop
+    from trackctl.sensing.chain import SensorChain
+
+    args = (ARM, PD_OK, REF, SensorChain(), ActuatorChain(), jnp.zeros(4), jax.random.key(0))
+    kw = {"sample_time": 1e-3, "n_periods": 500, "substeps": 1}
+    full = jax.jit(lambda: closed_loop(*args, **kw))()
+    bare = jax.jit(lambda: closed_loop(*args, **kw, record=False))()
+    assert bare.samples is None
+    np.testing.assert_allclose(bare.final_state, full.final_state, rtol=1e-12)
+    error = np.asarray(full.samples.reference - full.samples.output[:, :2])
+    np.testing.assert_allclose(bare.error_sq_sum, (error**2).sum(0), rtol=1e-12)

@@ -1,26 +1,53 @@
-"""Speed of the planar2-ctc closed loop against a plain numpy Python loop, in one process.
+"""``trackctl bench``: speed of the closed loops against reference loops and peer tools.
 
-    python -m trackctl.bench [--repeats N]
+    trackctl bench [--quick] [--json]
 
-Reports the compile time (first call, tracing + XLA compilation), the steps/s of the jitted
-loop after compilation (median and min–max over repeats), the steps/s of the same loop
-written as a numpy Python loop (``numpy_ctc_loop``), and the cost of the sensing and
-actuation chain (planar2-sensing with and without it). The numpy loop computes the same
+Everything is measured in one process, after warm-up, over several repeats (median and
+min–max):
+
+1. single closed-loop runs (steps/s), with compile time cold and warm from JAX's persistent
+   compilation cache (in the folder the output names);
+2. batches (arm-steps/s): 1000 planar2 arms with different payloads, vmapped in chunks;
+3. controller step latency: one jitted ``step`` called from Python (median and p99, µs);
+4. anchors in the same run: the planar2 loop as a numpy Python loop (``numpy_ctc_loop``),
+   and the 2-DOF PD loop through python-control's ``input_output_response``.
+
+The 6-DOF serial arm (Pinocchio and MuJoCo anchors) and the VELOCE loop are measured once
+those plants land; until then their entries say so. The numpy loop computes the same
 thing: ``tests/test_bench.py`` checks that both give the same trajectory. The full
 benchmark suite (issue 8) builds on this module.
 """
 
 from __future__ import annotations
 
-import argparse
+import json
+import shutil
 import statistics
 import time
+from pathlib import Path
+from typing import Any
 
+import equinox as eqx
 import jax
+import jax.numpy as jnp
 import numpy as np
 
-from trackctl.core.simulate import _closed_loop_jit
+from trackctl import registry
+from trackctl.core.realtime import compiled_step
+from trackctl.core.simulate import _closed_loop_jit, closed_loop
+from trackctl.core.types import Measurement, Reference
 from trackctl.scenarios import build, load_named
+
+CACHE_DIR = Path(".cache") / "trackctl-bench-jax"
+"""Folder of JAX's persistent compilation cache during a benchmark (cleared first)."""
+
+TARGETS = {
+    "planar2 single run, steps/s": 1e7,
+    "planar2 single run vs numpy loop": 100.0,
+    "planar2 batch, arm-steps/s": 2e7,
+    "controller step latency median, µs (max over controllers)": 20.0,
+}
+"""Issue 8's targets on the 2-core machine (latency: an upper bound)."""
 
 
 def _planar2_numpy(p: dict[str, float]):
@@ -95,94 +122,235 @@ def numpy_ctc_loop(scenario, controller: str = "ctc") -> np.ndarray:
     return states
 
 
-def loop_rate(scenario, controller: str, repeats: int) -> tuple[float, list[float]]:
-    """Compile time (s) and steps/s of each repeat of one controller's jitted loop.
+def _stats(values: list[float]) -> dict[str, float]:
+    return {"median": statistics.median(values), "min": min(values), "max": max(values)}
 
-    The loop is the scenario's own: its plant, trajectory, sensor and actuator chains.
-    """
+
+def _loop_args(scenario, controller: str):
     parts = build(scenario)
     n = round(scenario.duration / scenario.sample_time)
     substeps = round(scenario.sample_time / (scenario.plant_step or scenario.sample_time))
     x0 = parts.plant.initial_state(parts.trajectory.reference(0.0))
+    args = (
+        parts.plant,
+        parts.controllers[controller],
+        parts.trajectory,
+        parts.sensor,
+        parts.actuator,
+        x0,
+    )
+    return parts, args, {"sample_time": scenario.sample_time, "n_periods": n, "substeps": substeps}
+
+
+def loop_rate(scenario, controller: str, repeats: int) -> tuple[float, list[float]]:
+    """First-call time (s, tracing + compilation + one run) and steps/s of each repeat.
+
+    The loop is the scenario's own: its plant, trajectory, sensor and actuator chains.
+    """
+    _, args, kw = _loop_args(scenario, controller)
+    key = jax.random.key(0)
 
     def once():
-        out = _closed_loop_jit(
-            parts.plant,
-            parts.controllers[controller],
-            parts.trajectory,
-            parts.sensor,
-            parts.actuator,
-            x0,
-            jax.random.key(0),
-            sample_time=scenario.sample_time,
-            n_periods=n,
-            substeps=substeps,
-        )
-        jax.block_until_ready(out)
+        jax.block_until_ready(_closed_loop_jit(*args, key, **kw))
 
     start = time.perf_counter()
     once()
-    compile_s = time.perf_counter() - start
+    first = time.perf_counter() - start
     rates = []
     for _ in range(repeats):
         start = time.perf_counter()
         once()
-        rates.append(n / (time.perf_counter() - start))
-    return compile_s, rates
+        rates.append(kw["n_periods"] / (time.perf_counter() - start))
+    return first, rates
 
 
-def measure(repeats: int = 5) -> dict[str, dict[str, float]]:
-    """The planar2-ctc CTC loop jitted and in numpy; planar2-sensing with and without sensing.
+def compile_times(scenario, controller: str) -> dict[str, Any]:
+    """Compile time of one loop, cold and warm from the persistent cache (s).
 
-    Returns
-    -------
-    dict
-        Per case: ``compile_s``, ``median``, ``min``, ``max`` (steps/s); the numpy anchor
-        has ``median`` only.
+    Cold: the persistent cache folder is emptied, so XLA compiles. Warm: the in-memory jit
+    caches are cleared and the same loop is lowered again, so the executable comes from the
+    cache folder. The run time itself is subtracted from both.
     """
-    results = {}
-    demo = load_named("planar2-ctc")
-    cases = {
-        "planar2-ctc ctc (jitted)": (demo, "ctc"),
-        "planar2-sensing ctc, sensing + actuation chain": (load_named("planar2-sensing"), "ctc"),
-        "planar2-sensing ctc, ideal sensor and actuator": (
-            load_named("planar2-sensing", ["sensor={}", "actuator={}"]),
+    shutil.rmtree(CACHE_DIR, ignore_errors=True)
+    jax.config.update("jax_compilation_cache_dir", str(CACHE_DIR))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)
+    jax.clear_caches()
+    try:
+        cold_first, rates = loop_rate(scenario, controller, 3)
+        run_s = kw_steps(scenario) / statistics.median(rates)
+        jax.clear_caches()
+        warm_first, _ = loop_rate(scenario, controller, 1)
+    finally:
+        jax.config.update("jax_compilation_cache_dir", None)
+    return {"cold": cold_first - run_s, "warm": warm_first - run_s, "cache_dir": str(CACHE_DIR)}
+
+
+def kw_steps(scenario) -> int:
+    return round(scenario.duration / scenario.sample_time)
+
+
+def batch_rate(
+    scenario, controller: str, n_arms: int, chunk: int, repeats: int
+) -> dict[str, float]:
+    """Arm-steps/s of ``n_arms`` planar2 loops with payloads spread ±50 %, vmapped in chunks.
+
+    Each chunk of ``chunk`` arms is one ``vmap``; ``lax.map`` runs the chunks in turn. Runs
+    are not recorded (``record=False``): each keeps its final state and squared error.
+    """
+    _, (plant, ctrl, traj, sensor, actuator, x0), kw = _loop_args(scenario, controller)
+    payloads = float(plant.payload) * np.linspace(0.5, 1.5, n_arms).reshape(-1, chunk)
+    key = jax.random.key(0)
+
+    def one(payload):
+        arm = eqx.tree_at(lambda p: p.payload, plant, payload)
+        return closed_loop(
+            arm, ctrl, traj, sensor, actuator, x0, key, **kw, record=False
+        ).error_sq_sum
+
+    run = jax.jit(lambda p: jax.lax.map(jax.vmap(one), p))
+    jax.block_until_ready(run(payloads))
+    rates = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        jax.block_until_ready(run(payloads))
+        rates.append(n_arms * kw["n_periods"] / (time.perf_counter() - start))
+    return {**_stats(rates), "arms": n_arms, "chunk": chunk}
+
+
+def step_latency(calls: int) -> dict[str, dict[str, float]]:
+    """Median and p99 (µs) of one jitted controller ``step`` from Python, per controller.
+
+    Every registered controller is built from its config's example on the planar2 example
+    plant and compiled with ``compiled_step`` (the hardware-loop entry point); each call is
+    timed with ``block_until_ready``.
+    """
+    plant_cls = registry.lookup("plant", "planar2")
+    plant = plant_cls.model_validate(plant_cls.example).build()
+    ref = Reference(pos=jnp.full(2, 0.1), vel=jnp.full(2, -0.2), acc=jnp.full(2, 0.3))
+    obs = Measurement.exact(jnp.array([0.05, 0.08, -0.1, 0.2]))
+    out = {}
+    for name in registry.names("controller"):
+        cls = registry.lookup("controller", name)
+        ctrl = cls.model_validate({"kind": name, **cls.example}).build(plant, 1e-3)
+        step = compiled_step(ctrl)
+        state = ctrl.init(jax.random.key(0))
+        jax.block_until_ready(step(state, obs, ref))
+        times = []
+        for _ in range(calls):
+            start = time.perf_counter_ns()
+            state, u = step(state, obs, ref)
+            jax.block_until_ready(u)
+            times.append((time.perf_counter_ns() - start) / 1e3)
+        out[name] = {"median": float(np.median(times)), "p99": float(np.percentile(times, 99))}
+    return out
+
+
+def python_control_pd_rate(scenario) -> float:
+    """Output samples/s of the planar2 PD loop through ``control.input_output_response``.
+
+    The closed loop (reference, PD law, planar2 dynamics in numpy) is one
+    ``control.nlsys``; python-control integrates it with scipy's adaptive RK45 and returns
+    it at the 1 kHz sample times.
+    """
+    import control
+
+    true = _planar2_numpy(scenario.plant.model_dump())
+    pd = scenario.controllers["pd"]
+    kp, kd = np.asarray(pd.kp, float), np.asarray(pd.kd, float)
+    traj = scenario.trajectory
+    a = np.asarray(traj.amplitude)
+    w = np.broadcast_to(np.asarray(traj.angular_frequency), (2,))
+
+    def update(t, x, u, params):
+        tau = kp * (a * (1 - np.cos(w * t)) - x[:2]) + kd * (a * w * np.sin(w * t) - x[2:])
+        m, bias = true(x[:2], x[2:])
+        return np.concatenate([x[2:], np.linalg.solve(m, tau - bias)])
+
+    system = control.nlsys(update, None, inputs=0, states=4, outputs=4, name="planar2_pd")
+    times = np.arange(kw_steps(scenario)) * scenario.sample_time
+    start = time.perf_counter()
+    control.input_output_response(system, times, 0, X0=np.zeros(4))
+    return len(times) / (time.perf_counter() - start)
+
+
+def measure(quick: bool = False) -> dict[str, Any]:
+    """Run the whole benchmark; the ``--json`` object."""
+    repeats = 3 if quick else 7
+    demo = load_named("planar2-ctc", ["duration=2.0"] if quick else [])
+    sensing = load_named("planar2-sensing", ["duration=2.0"] if quick else [])
+    ideal = load_named(
+        "planar2-sensing", ["sensor={}", "actuator={}", *(["duration=2.0"] if quick else [])]
+    )
+    single = {}
+    for label, scenario, controller in [
+        ("planar2_ctc", demo, "ctc"),
+        ("planar2_pd", demo, "pd"),
+        ("planar2_sensing_ctc", sensing, "ctc"),
+        ("planar2_sensing_ctc_ideal_chain", ideal, "ctc"),
+    ]:
+        single[label] = _stats(loop_rate(scenario, controller, repeats)[1])
+    single["serial6_ctc"] = None
+    single["veloce_l1"] = None
+    compile_s = {"planar2_ctc": compile_times(demo, "ctc")}
+    n_arms = 100 if quick else 1000
+    batch = {
+        "planar2_ctc": batch_rate(
+            demo if not quick else load_named("planar2-ctc", ["duration=1.0"]),
             "ctc",
+            n_arms,
+            50,
+            3 if quick else 5,
         ),
+        "serial6_ctc_256": None,
     }
-    for label, (scenario, controller) in cases.items():
-        compile_s, rates = loop_rate(scenario, controller, repeats)
-        results[label] = {
-            "compile_s": compile_s,
-            "median": statistics.median(rates),
-            "min": min(rates),
-            "max": max(rates),
-        }
+    latency = step_latency(500 if quick else 3000)
     start = time.perf_counter()
     numpy_ctc_loop(demo)
-    results["planar2-ctc ctc (numpy loop)"] = {
-        "median": round(demo.duration / demo.sample_time) / (time.perf_counter() - start)
+    anchors = {
+        "numpy_planar2_ctc_steps_per_s": kw_steps(demo) / (time.perf_counter() - start),
+        "python_control_planar2_pd_steps_per_s": python_control_pd_rate(demo),
+        "pinocchio_serial6_ctc_steps_per_s": None,
+        "mujoco_serial6_steps_per_s": None,
     }
-    return results
+    ratios = {
+        "planar2_ctc_vs_numpy": single["planar2_ctc"]["median"]
+        / anchors["numpy_planar2_ctc_steps_per_s"],
+        "planar2_pd_vs_python_control": single["planar2_pd"]["median"]
+        / anchors["python_control_planar2_pd_steps_per_s"],
+        "sensing_chain_rate_fraction": single["planar2_sensing_ctc"]["median"]
+        / single["planar2_sensing_ctc_ideal_chain"]["median"],
+    }
+    achieved = {
+        "planar2 single run, steps/s": single["planar2_ctc"]["median"],
+        "planar2 single run vs numpy loop": ratios["planar2_ctc_vs_numpy"],
+        "planar2 batch, arm-steps/s": batch["planar2_ctc"]["median"],
+        "controller step latency median, µs (max over controllers)": max(
+            v["median"] for v in latency.values()
+        ),
+    }
+    targets = {
+        name: {
+            "target": TARGETS[name],
+            "achieved": value,
+            "met": value <= TARGETS[name] if "latency" in name else value >= TARGETS[name],
+        }
+        for name, value in achieved.items()
+    }
+    return {
+        "quick": quick,
+        "device": str(jax.devices()[0]),
+        "jax": jax.__version__,
+        "single_steps_per_s": single,
+        "batch_arm_steps_per_s": batch,
+        "step_latency_us": latency,
+        "compile_s": compile_s,
+        "anchors": anchors,
+        "ratios": ratios,
+        "targets": targets,
+        "not_yet": "serial6 and veloce entries are null until those plants land (issues 4 and 5)",
+    }
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--repeats", type=int, default=5)
-    args = parser.parse_args()
-    results = measure(args.repeats)
-    print("10 s at 1 kHz (10000 steps); steps/s, median (min-max) over repeats")
-    for label, r in results.items():
-        spread = f" ({r['min']:.3g}-{r['max']:.3g})" if "min" in r else ""
-        compile_s = f", compile {r['compile_s']:.2f} s" if "compile_s" in r else ""
-        print(f"  {label:48s} {r['median']:.3g}{spread}{compile_s}")
-    jitted = results["planar2-ctc ctc (jitted)"]["median"]
-    anchor = results["planar2-ctc ctc (numpy loop)"]["median"]
-    with_chain = results["planar2-sensing ctc, sensing + actuation chain"]["median"]
-    without = results["planar2-sensing ctc, ideal sensor and actuator"]["median"]
-    print(f"  jitted / numpy loop: {jitted / anchor:.0f}x")
-    print(f"  sensing + actuation chain costs {100 * (1 - with_chain / without):.0f} % of the rate")
-
-
-if __name__ == "__main__":
-    main()
+def to_json(results: dict[str, Any]) -> str:
+    return json.dumps(results, allow_nan=False)

@@ -3,6 +3,7 @@
     trackctl list
     trackctl run NAME [--set KEY=VALUE]... [--seed N] [--out DIR] [--json]
     trackctl reproduce [NAME]... [--out DIR]
+    trackctl bench [--quick] [--json]
 
 Bad input (an unknown scenario, key, unit or shape) exits with status 2 and one line on
 stderr naming the file, the key and what was expected.
@@ -164,6 +165,53 @@ def reproduce_studies(
     stdout.print(f"report: {report}")
     if failures:
         raise typer.Exit(1)
+
+
+@app.command("bench")
+def bench(
+    quick: Annotated[bool, typer.Option("--quick", help="Shorter runs and fewer repeats.")] = False,
+    as_json: Annotated[
+        bool, typer.Option("--json", help="Print one JSON object, nothing else.")
+    ] = False,
+) -> None:
+    """Measure loop speed against reference loops and peer tools, in one process."""
+    from trackctl import bench as benchmark
+
+    with stderr.status("benchmarking (single runs, compile, batch, latency, anchors) ..."):
+        r = benchmark.measure(quick=quick)
+    if as_json:
+        sys.stdout.write(benchmark.to_json(r) + "\n")
+        return
+    table = Table(
+        title=f"trackctl bench{' --quick' if quick else ''} ({r['device']}, jax {r['jax']})"
+    )
+    for col in ("measure", "median", "min", "max"):
+        table.add_column(col, justify="left" if col == "measure" else "right")
+    for name, v in r["single_steps_per_s"].items():
+        if v is not None:
+            table.add_row(f"{name}, steps/s", *(f"{v[k]:.3g}" for k in ("median", "min", "max")))
+    for name, v in r["batch_arm_steps_per_s"].items():
+        if v is not None:
+            table.add_row(
+                f"{name} batch of {v['arms']}, arm-steps/s",
+                *(f"{v[k]:.3g}" for k in ("median", "min", "max")),
+            )
+    for name, v in r["step_latency_us"].items():
+        table.add_row(
+            f"{name} step from Python, µs", f"{v['median']:.3g}", "", f"p99 {v['p99']:.3g}"
+        )
+    for name, v in r["compile_s"].items():
+        table.add_row(f"{name} compile cold / warm, s", f"{v['cold']:.2f}", "", f"{v['warm']:.2f}")
+    for name, v in r["anchors"].items():
+        table.add_row(f"anchor {name}", "—" if v is None else f"{v:.3g}", "", "")
+    for name, v in r["ratios"].items():
+        table.add_row(f"ratio {name}", f"{v:.3g}", "", "")
+    stdout.print(table)
+    for name, t in r["targets"].items():
+        mark = "[green]met[/]" if t["met"] else "[red]missed[/]"
+        stdout.print(f"target {name}: {t['achieved']:.3g} vs {t['target']:.3g} {mark}")
+    stdout.print(f"persistent compilation cache: {r['compile_s']['planar2_ctc']['cache_dir']}")
+    stdout.print(r["not_yet"])
 
 
 def _json_default(value):

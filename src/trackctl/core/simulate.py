@@ -46,11 +46,17 @@ class LoopSamples(NamedTuple):
 
 
 class LoopResult(NamedTuple):
-    """Everything one run returns from the device."""
+    """Everything one run returns from the device.
 
-    samples: LoopSamples
+    ``samples`` is None when the loop ran with ``record=False``; ``error_sq_sum`` (sum over
+    valid periods of the squared tracking error, per channel) is always there, so a batch
+    of runs can be ranked by RMS error without storing their traces.
+    """
+
+    samples: LoopSamples | None
     final_state: jax.Array
     diverged_at: jax.Array
+    error_sq_sum: jax.Array
 
 
 def _freeze(alive: jax.Array, new, old):
@@ -70,6 +76,7 @@ def closed_loop(
     n_periods: int,
     substeps: int,
     state_bound: float = DEFAULT_STATE_BOUND,
+    record: bool = True,
 ) -> LoopResult:
     """The pure closed-loop function: traceable, ``jit``-able and ``vmap``-able.
 
@@ -89,6 +96,9 @@ def closed_loop(
         RK4 plant steps per control period (static); the plant step is ``Ts / substeps``.
     state_bound : float
         A state with ``max |x|`` above this is declared diverged.
+    record : bool
+        Record every period's signals (static). Without records the loop keeps only the
+        final state, the divergence time and the squared-error sum: what batches need.
 
     Returns
     -------
@@ -104,10 +114,11 @@ def closed_loop(
         actuator.init(k_act),
         jnp.array(True),
         jnp.array(jnp.inf),
+        jnp.zeros(plant.n_tracked),
     )
 
     def period(carry, k):
-        x, s_state, c_state, a_state, alive, diverged_at = carry
+        x, s_state, c_state, a_state, alive, diverged_at, sq_sum = carry
         t = k * sample_time
         ref = trajectory.reference(t)
         y = plant.output(x)
@@ -125,7 +136,10 @@ def closed_loop(
             _freeze(alive_new, a_new, a_state),
             alive_new,
             diverged_at_new,
+            sq_sum + jnp.where(alive, (ref.pos - y[: plant.n_tracked]) ** 2, 0.0),
         )
+        if not record:
+            return carry_new, None
         zero_u = jnp.zeros_like(u)
         row = jnp.concatenate(
             [
@@ -143,7 +157,12 @@ def closed_loop(
         return carry_new, row
 
     carry, rows = jax.lax.scan(period, carry0, jnp.arange(n_periods))
-    return LoopResult(samples=_unpack(rows, plant), final_state=carry[0], diverged_at=carry[5])
+    return LoopResult(
+        samples=None if rows is None else _unpack(rows, plant),
+        final_state=carry[0],
+        diverged_at=carry[5],
+        error_sq_sum=carry[6],
+    )
 
 
 def _unpack(rows: jax.Array, plant: Plant) -> LoopSamples:
