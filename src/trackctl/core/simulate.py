@@ -8,6 +8,10 @@ Per control period ``k`` (time ``t_k = k·Ts``):
 4. the plant is integrated over ``[t_k, t_k + Ts]`` by RK4 sub-steps with ``u_k`` held
    (zero-order hold).
 
+Randomness: the run key is split once before the loop into one key per period (a
+vectorised split outside the scan; deriving each period's key inside it cost a threefry hash
+per step), and that key goes to the sensor chain.
+
 Divergence guard: if ``x_{k+1}`` is non-finite or leaves ``|x| <= state_bound``, the run is
 marked unstable at ``t_{k+1}``, the plant and component states freeze at their last good
 values, and the remaining rows are flagged invalid. Nothing raises.
@@ -117,12 +121,13 @@ def closed_loop(
         jnp.zeros(plant.n_tracked),
     )
 
-    def period(carry, k):
+    def period(carry, step):
+        k, k_step = step
         x, s_state, c_state, a_state, alive, diverged_at, sq_sum = carry
         t = k * sample_time
         ref = trajectory.reference(t)
         y = plant.output(x)
-        s_new, meas = sensor.step(s_state, Measurement.exact(y), t, jax.random.fold_in(k_loop, k))
+        s_new, meas = sensor.step(s_state, Measurement.exact(y), t, k_step)
         c_new, u_cmd = controller.step(c_state, meas, ref)
         a_new, u = actuator.apply(a_state, u_cmd, t)
         x_new = hold_and_integrate(plant, t, x, u, h, substeps)
@@ -156,7 +161,8 @@ def closed_loop(
         )
         return carry_new, row
 
-    carry, rows = jax.lax.scan(period, carry0, jnp.arange(n_periods))
+    steps = (jnp.arange(n_periods), jax.random.split(k_loop, n_periods))
+    carry, rows = jax.lax.scan(period, carry0, steps)
     return LoopResult(
         samples=None if rows is None else _unpack(rows, plant),
         final_state=carry[0],
