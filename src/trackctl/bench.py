@@ -293,15 +293,8 @@ def measure(quick: bool = False) -> dict[str, Any]:
     single["serial6_ctc"] = None
     single["veloce_l1"] = None
     compile_s = {"planar2_ctc": compile_times(demo, "ctc")}
-    n_arms = 100 if quick else 1000
     batch = {
-        "planar2_ctc": batch_rate(
-            demo if not quick else load_named("planar2-ctc", ["duration=1.0"]),
-            "ctc",
-            n_arms,
-            50,
-            3 if quick else 5,
-        ),
+        "planar2_ctc": batch_rate(demo, "ctc", 100 if quick else 1000, 50, 3 if quick else 5),
         "serial6_ctc_256": None,
     }
     latency = step_latency(500 if quick else 3000)

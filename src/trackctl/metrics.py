@@ -34,10 +34,15 @@ METRIC_KEYS = ("rms", "max", "mean", "std", "final_max", "control_rms", "chatter
 
 @dataclass(frozen=True)
 class Metrics:
-    """Composite values and per-channel values of every index in ``METRIC_KEYS``."""
+    """Composite values and per-channel values of every index in ``METRIC_KEYS``.
+
+    ``per_channel["error"][key]`` lists one value per tracked channel for the error
+    indices; ``per_channel["command"][key]`` one per input for ``control_rms`` and
+    ``chattering``.
+    """
 
     composite: dict[str, float]
-    per_channel: dict[str, dict[str, float]]
+    per_channel: dict[str, dict[str, list[float]]]
 
 
 def rms(x: np.ndarray) -> np.ndarray:
