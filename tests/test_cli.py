@@ -110,3 +110,10 @@ def test_run_with_out_records_into_the_store(tmp_path):
             set(runs.scenario) == {"planar2-ctc"}
             and len(list(db.traces_dir.glob("*.parquet"))) == 3
         )
+
+
+@pytest.mark.parametrize("seed", ["-1", "99999999999999999999"])
+def test_out_of_range_seed_is_a_clear_error(seed):
+    result = runner.invoke(app, ["run", "planar2-ctc", "--seed", seed, "--json"])
+    assert result.exit_code == 2, result.output
+    assert "seed must be an integer in [0, 2**63)" in result.stderr

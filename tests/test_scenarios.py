@@ -65,7 +65,8 @@ BAD = [
     (["controllers.pd.kind='lqr'"], "controllers.pd.kind", "unknown controller kind 'lqr'"),
     (["trajectory.amplitude=[0.1,0.2,0.3]"], "trajectory", "has 3 channels"),
     (["plant_step=0.0003"], "sample_time", "integer multiple"),
-    (["duration=0.0105"], "sample_time", "whole number of control periods"),
+    (["duration=0.0105"], "duration", "whole number of control periods"),
+    (["seed=-1"], "seed", "greater than or equal to 0"),
     (["nominal.payload=[1]"], "nominal.payload", "valid number"),
     (["controllers.pid.u_limit=0"], "controllers.pid.u_limit", "must be positive"),
 ]

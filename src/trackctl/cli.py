@@ -69,9 +69,12 @@ def run_scenario(
     """Run every controller of a scenario and print its tracking indices."""
     from trackctl.errors import ScenarioError
     from trackctl.scenarios import load_named, run
+    from trackctl.scenarios.build import check_seed
 
     try:
         scenario = load_named(name, set_ or [])
+        if seed is not None:
+            check_seed(seed)
         if as_json:
             result = run(scenario, seed)
         else:
@@ -81,7 +84,7 @@ def run_scenario(
                     seed,
                     on_run=lambda r: stderr.print(f"  {r.name}: {r.status} ({r.wall_time:.2f} s)"),
                 )
-    except ScenarioError as exc:
+    except (ScenarioError, ValueError) as exc:
         _fail(str(exc))
         return
     figures: list[Path] = []

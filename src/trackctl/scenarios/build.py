@@ -45,9 +45,12 @@ def build(scenario: Scenario) -> Components:
     ts = scenario.sample_time
     try:
         steps_per_period(ts, ts if scenario.plant_step is None else scenario.plant_step)
-        whole_periods(scenario.duration, ts)
     except ValueError as exc:
         raise ScenarioError(scenario.source, "sample_time", str(exc)) from None
+    try:
+        whole_periods(scenario.duration, ts)
+    except ValueError as exc:
+        raise ScenarioError(scenario.source, "duration", str(exc)) from None
     plant = _built(scenario, "plant", scenario.plant.build)
     nominal = _built(scenario, "nominal", scenario.nominal.build)
     trajectory = _built(scenario, "trajectory", scenario.trajectory.build)
@@ -73,6 +76,22 @@ def build(scenario: Scenario) -> Components:
             for name, cfg in scenario.controllers.items()
         },
     )
+
+
+MAX_SEED = 2**63 - 1
+
+
+def check_seed(seed: int) -> int:
+    """A run seed, checked to lie in ``[0, 2**63)`` (what a JAX key and the store hold).
+
+    Raises
+    ------
+    ValueError
+        Naming the seed and the range.
+    """
+    if not 0 <= seed <= MAX_SEED:
+        raise ValueError(f"seed must be an integer in [0, 2**63), got {seed}")
+    return seed
 
 
 @dataclass(frozen=True)
@@ -153,7 +172,7 @@ def run(scenario: Scenario, seed: int | None = None, on_run=None) -> ScenarioRes
     on_run : callable, optional
         Called with each ``ControllerRun`` as it finishes (progress display).
     """
-    seed = scenario.seed if seed is None else seed
+    seed = scenario.seed if seed is None else check_seed(seed)
     parts = build(scenario)
     runs = []
     for name in parts.controllers:

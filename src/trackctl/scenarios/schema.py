@@ -30,7 +30,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from annotated_types import Gt, MinLen
+from annotated_types import Ge, Gt, Le, MinLen
 from pydantic import BaseModel, ConfigDict, Field
 
 from trackctl.published import Published
@@ -61,7 +61,7 @@ class ScenarioFile(Strict):
     sample_time: PositiveTime
     plant_step: PositiveTime | None = None
     duration: PositiveTime
-    seed: int = 0
+    seed: Annotated[int, Ge(0), Le(2**63 - 1)] = 0
     state_bound: Annotated[float, Gt(0)] = 1e6
     assumptions: list[str] = Field(default_factory=list)
     plant: dict[str, Any]
