@@ -152,3 +152,14 @@ def test_chain_order_key_reorders_stages():
 def test_empty_tables_mean_ideal_sensing():
     parts = scenarios.build(scenarios.load_named("planar2-sensing", ["sensor={}", "actuator={}"]))
     assert parts.sensor.stages == () and parts.actuator.stages == ()
+
+
+def test_several_problems_are_listed_on_one_line():
+    """Switching the trajectory kind leaves two keys missing and two unknown: the first
+    three are named, the fourth counted."""
+    with pytest.raises(ScenarioError) as err:
+        load("trajectory.kind=quintic")
+    text = str(err.value)
+    assert err.value.key == "trajectory.start" and "\n" not in text
+    assert "trajectory.goal: required key is missing" in text
+    assert "unknown key 'amplitude'" in text and text.endswith("and 1 more")

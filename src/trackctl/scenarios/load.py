@@ -95,18 +95,27 @@ def _describe(error: dict[str, Any], model: type[BaseModel]) -> tuple[str, str]:
     return key, f"{message} (got {error.get('input')!r})"
 
 
+MAX_LISTED = 3
+"""How many problems of one table an error message lists (the first names the key)."""
+
+
 def validate_table(
     model: type[BaseModel], table: dict[str, Any], source: str, prefix: str
 ) -> BaseModel:
-    """Validate one table; the first problem becomes a ``ScenarioError`` naming its key."""
+    """Validate one table; a ``ScenarioError`` names the first problem's key and lists up to
+    ``MAX_LISTED`` problems on one line."""
     try:
         return model.model_validate(table)
     except ValidationError as exc:
-        errors = exc.errors()
-        key, message = _describe(errors[0], model)
+        problems = [_describe(e, model) for e in exc.errors()]
+        key, message = problems[0]
+        others = [
+            f"{'.'.join(p for p in (prefix, k) if p)}: {m}" for k, m in problems[1:MAX_LISTED]
+        ]
+        if len(problems) > MAX_LISTED:
+            others.append(f"and {len(problems) - MAX_LISTED} more")
         full = ".".join(p for p in (prefix, key) if p)
-        more = f" (and {len(errors) - 1} more problem(s))" if len(errors) > 1 else ""
-        raise ScenarioError(source, full, message + more) from None
+        raise ScenarioError(source, full, "; ".join([message, *others])) from None
 
 
 def component(kind: str, table: Any, source: str, prefix: str) -> registry.ComponentConfig:
