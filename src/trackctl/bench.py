@@ -93,7 +93,7 @@ def numpy_ctc_loop(scenario, controller: str = "ctc") -> np.ndarray:
     a, w = np.asarray(traj.amplitude), np.broadcast_to(np.asarray(traj.angular_frequency), (2,))
     off = np.broadcast_to(np.asarray(traj.offset, float), (2,))
     ts = scenario.sample_time
-    n = round(scenario.duration / ts)
+    n = n_steps(scenario)
 
     def f(x, u):
         m, bias = true(x[:2], x[2:])
@@ -122,13 +122,17 @@ def numpy_ctc_loop(scenario, controller: str = "ctc") -> np.ndarray:
     return states
 
 
+def n_steps(scenario) -> int:
+    """Control periods in one run of ``scenario``."""
+    return round(scenario.duration / scenario.sample_time)
+
+
 def _stats(values: list[float]) -> dict[str, float]:
     return {"median": statistics.median(values), "min": min(values), "max": max(values)}
 
 
 def _loop_args(scenario, controller: str):
     parts = build(scenario)
-    n = round(scenario.duration / scenario.sample_time)
     substeps = round(scenario.sample_time / (scenario.plant_step or scenario.sample_time))
     x0 = parts.plant.initial_state(parts.trajectory.reference(0.0))
     args = (
@@ -139,7 +143,11 @@ def _loop_args(scenario, controller: str):
         parts.actuator,
         x0,
     )
-    return parts, args, {"sample_time": scenario.sample_time, "n_periods": n, "substeps": substeps}
+    return args, {
+        "sample_time": scenario.sample_time,
+        "n_periods": n_steps(scenario),
+        "substeps": substeps,
+    }
 
 
 def loop_rate(scenario, controller: str, repeats: int) -> tuple[float, list[float]]:
@@ -147,7 +155,7 @@ def loop_rate(scenario, controller: str, repeats: int) -> tuple[float, list[floa
 
     The loop is the scenario's own: its plant, trajectory, sensor and actuator chains.
     """
-    _, args, kw = _loop_args(scenario, controller)
+    args, kw = _loop_args(scenario, controller)
     key = jax.random.key(0)
 
     def once():
@@ -178,16 +186,12 @@ def compile_times(scenario, controller: str) -> dict[str, Any]:
     jax.clear_caches()
     try:
         cold_first, rates = loop_rate(scenario, controller, 3)
-        run_s = kw_steps(scenario) / statistics.median(rates)
+        run_s = n_steps(scenario) / statistics.median(rates)
         jax.clear_caches()
         warm_first, _ = loop_rate(scenario, controller, 1)
     finally:
         jax.config.update("jax_compilation_cache_dir", None)
     return {"cold": cold_first - run_s, "warm": warm_first - run_s, "cache_dir": str(CACHE_DIR)}
-
-
-def kw_steps(scenario) -> int:
-    return round(scenario.duration / scenario.sample_time)
 
 
 def batch_rate(
@@ -198,7 +202,7 @@ def batch_rate(
     Each chunk of ``chunk`` arms is one ``vmap``; ``lax.map`` runs the chunks in turn. Runs
     are not recorded (``record=False``): each keeps its final state and squared error.
     """
-    _, (plant, ctrl, traj, sensor, actuator, x0), kw = _loop_args(scenario, controller)
+    (plant, ctrl, traj, sensor, actuator, x0), kw = _loop_args(scenario, controller)
     payloads = float(plant.payload) * np.linspace(0.5, 1.5, n_arms).reshape(-1, chunk)
     key = jax.random.key(0)
 
@@ -268,7 +272,7 @@ def python_control_pd_rate(scenario) -> float:
         return np.concatenate([x[2:], np.linalg.solve(m, tau - bias)])
 
     system = control.nlsys(update, None, inputs=0, states=4, outputs=4, name="planar2_pd")
-    times = np.arange(kw_steps(scenario)) * scenario.sample_time
+    times = np.arange(n_steps(scenario)) * scenario.sample_time
     start = time.perf_counter()
     control.input_output_response(system, times, 0, X0=np.zeros(4))
     return len(times) / (time.perf_counter() - start)
@@ -301,7 +305,7 @@ def measure(quick: bool = False) -> dict[str, Any]:
     start = time.perf_counter()
     numpy_ctc_loop(demo)
     anchors = {
-        "numpy_planar2_ctc_steps_per_s": kw_steps(demo) / (time.perf_counter() - start),
+        "numpy_planar2_ctc_steps_per_s": n_steps(demo) / (time.perf_counter() - start),
         "python_control_planar2_pd_steps_per_s": python_control_pd_rate(demo),
         "pinocchio_serial6_ctc_steps_per_s": None,
         "mujoco_serial6_steps_per_s": None,
