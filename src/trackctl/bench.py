@@ -304,17 +304,22 @@ def measure(quick: bool = False) -> dict[str, Any]:
     latency = step_latency(500 if quick else 3000)
     start = time.perf_counter()
     numpy_ctc_loop(demo)
+    try:
+        python_control = python_control_pd_rate(demo)
+    except ImportError:  # the peer tools are the optional `bench` extra
+        python_control = None
     anchors = {
         "numpy_planar2_ctc_steps_per_s": n_steps(demo) / (time.perf_counter() - start),
-        "python_control_planar2_pd_steps_per_s": python_control_pd_rate(demo),
+        "python_control_planar2_pd_steps_per_s": python_control,
         "pinocchio_serial6_ctc_steps_per_s": None,
         "mujoco_serial6_steps_per_s": None,
     }
     ratios = {
         "planar2_ctc_vs_numpy": single["planar2_ctc"]["median"]
         / anchors["numpy_planar2_ctc_steps_per_s"],
-        "planar2_pd_vs_python_control": single["planar2_pd"]["median"]
-        / anchors["python_control_planar2_pd_steps_per_s"],
+        "planar2_pd_vs_python_control": None
+        if python_control is None
+        else single["planar2_pd"]["median"] / python_control,
         "sensing_chain_rate_fraction": single["planar2_sensing_ctc"]["median"]
         / single["planar2_sensing_ctc_ideal_chain"]["median"],
     }
@@ -345,7 +350,8 @@ def measure(quick: bool = False) -> dict[str, Any]:
         "anchors": anchors,
         "ratios": ratios,
         "targets": targets,
-        "not_yet": "serial6 and veloce entries are null until those plants land (issues 4 and 5)",
+        "not_yet": "serial6 and veloce entries are null until those plants land (issues 4 and 5); "
+        "python-control's anchor is null without the `bench` extra (pip install trackctl[bench])",
     }
 
 

@@ -208,7 +208,7 @@ def bench(
     for name, v in r["anchors"].items():
         table.add_row(f"anchor {name}", "—" if v is None else f"{v:.3g}", "", "")
     for name, v in r["ratios"].items():
-        table.add_row(f"ratio {name}", f"{v:.3g}", "", "")
+        table.add_row(f"ratio {name}", "—" if v is None else f"{v:.3g}", "", "")
     stdout.print(table)
     for name, t in r["targets"].items():
         mark = "[green]met[/]" if t["met"] else "[red]missed[/]"
