@@ -71,10 +71,13 @@ def run_scenario(
     from trackctl.scenarios import load_named, run
     from trackctl.scenarios.build import check_seed
 
+    if seed is not None:
+        try:
+            check_seed(seed)
+        except ValueError as exc:
+            _fail(str(exc))
     try:
         scenario = load_named(name, set_ or [])
-        if seed is not None:
-            check_seed(seed)
         if as_json:
             result = run(scenario, seed)
         else:
@@ -84,7 +87,7 @@ def run_scenario(
                     seed,
                     on_run=lambda r: stderr.print(f"  {r.name}: {r.status} ({r.wall_time:.2f} s)"),
                 )
-    except (ScenarioError, ValueError) as exc:
+    except ScenarioError as exc:
         _fail(str(exc))
         return
     figures: list[Path] = []

@@ -11,7 +11,7 @@ from trackctl.core.simulate import simulate
 from trackctl.core.trace import Trace
 from trackctl.errors import FieldError, ScenarioError
 from trackctl.metrics import Metrics, run_metrics
-from trackctl.scenarios.schema import Scenario
+from trackctl.scenarios.schema import MAX_SEED, Scenario
 
 
 @dataclass(frozen=True)
@@ -76,9 +76,6 @@ def build(scenario: Scenario) -> Components:
             for name, cfg in scenario.controllers.items()
         },
     )
-
-
-MAX_SEED = 2**63 - 1
 
 
 def check_seed(seed: int) -> int:

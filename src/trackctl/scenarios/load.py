@@ -95,6 +95,11 @@ def _describe(error: dict[str, Any], model: type[BaseModel]) -> tuple[str, str]:
     return key, f"{message} (got {error.get('input')!r})"
 
 
+def _under(prefix: str, key: str) -> str:
+    """``key`` inside the table at ``prefix`` (either may be empty)."""
+    return ".".join(p for p in (prefix, key) if p)
+
+
 MAX_LISTED = 3
 """How many problems of one table an error message lists (the first names the key)."""
 
@@ -109,13 +114,10 @@ def validate_table(
     except ValidationError as exc:
         problems = [_describe(e, model) for e in exc.errors()]
         key, message = problems[0]
-        others = [
-            f"{'.'.join(p for p in (prefix, k) if p)}: {m}" for k, m in problems[1:MAX_LISTED]
-        ]
+        others = [f"{_under(prefix, k)}: {m}" for k, m in problems[1:MAX_LISTED]]
         if len(problems) > MAX_LISTED:
             others.append(f"and {len(problems) - MAX_LISTED} more")
-        full = ".".join(p for p in (prefix, key) if p)
-        raise ScenarioError(source, full, "; ".join([message, *others])) from None
+        raise ScenarioError(source, _under(prefix, key), "; ".join([message, *others])) from None
 
 
 def component(kind: str, table: Any, source: str, prefix: str) -> registry.ComponentConfig:

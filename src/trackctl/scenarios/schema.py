@@ -40,6 +40,9 @@ from trackctl.scenarios.units import Time
 
 PositiveTime = Annotated[Time, Gt(0)]
 
+MAX_SEED = 2**63 - 1
+"""Largest run seed: what a JAX key and the results store's BIGINT hold."""
+
 
 class Strict(BaseModel):
     """Unknown keys are errors; values are immutable."""
@@ -61,7 +64,7 @@ class ScenarioFile(Strict):
     sample_time: PositiveTime
     plant_step: PositiveTime | None = None
     duration: PositiveTime
-    seed: Annotated[int, Ge(0), Le(2**63 - 1)] = 0
+    seed: Annotated[int, Ge(0), Le(MAX_SEED)] = 0
     state_bound: Annotated[float, Gt(0)] = 1e6
     assumptions: list[str] = Field(default_factory=list)
     plant: dict[str, Any]
