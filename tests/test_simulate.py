@@ -85,4 +85,4 @@ def test_unrecorded_loop_keeps_final_state_and_squared_error():
     assert bare.samples is None
     np.testing.assert_allclose(bare.final_state, full.final_state, rtol=1e-12)
     error = np.asarray(full.samples.reference - full.samples.output[:, :2])
-    np.testing.assert_allclose(bare.error_sq_sum, (error**2).sum(0), rtol=1e-12)
+    np.testing.assert_allclose(bare.sums.error_sq_sum, (error**2).sum(0), rtol=1e-12)

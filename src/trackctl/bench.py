@@ -200,7 +200,7 @@ def batch_rate(
     """Arm-steps/s of ``n_arms`` planar2 loops with payloads spread ±50 %, vmapped in chunks.
 
     Each chunk of ``chunk`` arms is one ``vmap``; ``lax.map`` runs the chunks in turn. Runs
-    are not recorded (``record=False``): each keeps its final state and squared error.
+    are not recorded (``record=False``): each keeps its final state and metric sums.
     """
     (plant, ctrl, traj, sensor, actuator, x0), kw = _loop_args(scenario, controller)
     payloads = float(plant.payload) * np.linspace(0.5, 1.5, n_arms).reshape(-1, chunk)
@@ -210,7 +210,7 @@ def batch_rate(
         arm = eqx.tree_at(lambda p: p.payload, plant, payload)
         return closed_loop(
             arm, ctrl, traj, sensor, actuator, x0, key, **kw, record=False
-        ).error_sq_sum
+        ).sums.error_sq_sum
 
     run = jax.jit(lambda p: jax.lax.map(jax.vmap(one), p))
     jax.block_until_ready(run(payloads))

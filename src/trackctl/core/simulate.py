@@ -26,7 +26,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from trackctl.core import metric_sums
 from trackctl.core.integrators import hold_and_integrate, steps_per_period, whole_periods
+from trackctl.core.metric_sums import MetricSums
 from trackctl.core.protocols import Actuator, Controller, Plant, Sensor, Trajectory
 from trackctl.core.trace import Trace
 from trackctl.core.types import Measurement
@@ -52,15 +54,15 @@ class LoopSamples(NamedTuple):
 class LoopResult(NamedTuple):
     """Everything one run returns from the device.
 
-    ``samples`` is None when the loop ran with ``record=False``; ``error_sq_sum`` (sum over
-    valid periods of the squared tracking error, per channel) is always there, so a batch
-    of runs can be ranked by RMS error without storing their traces.
+    ``samples`` is None when the loop ran with ``record=False``; ``sums`` (the running sums
+    of the tracking indices over the valid periods, ``trackctl.core.metric_sums``) is always
+    there, so a batch of runs yields its indices without storing traces.
     """
 
     samples: LoopSamples | None
     final_state: jax.Array
     diverged_at: jax.Array
-    error_sq_sum: jax.Array
+    sums: MetricSums
 
 
 def _freeze(alive: jax.Array, new, old):
@@ -81,6 +83,7 @@ def closed_loop(
     substeps: int,
     state_bound: float = DEFAULT_STATE_BOUND,
     record: bool = True,
+    final_from: int | jax.Array = 0,
 ) -> LoopResult:
     """The pure closed-loop function: traceable, ``jit``-able and ``vmap``-able.
 
@@ -102,7 +105,9 @@ def closed_loop(
         A state with ``max |x|`` above this is declared diverged.
     record : bool
         Record every period's signals (static). Without records the loop keeps only the
-        final state, the divergence time and the squared-error sum: what batches need.
+        final state, the divergence time and the metric sums: what batches need.
+    final_from : int or jax.Array
+        First period of the final window of ``final_max`` (``metric_sums.final_from``).
 
     Returns
     -------
@@ -118,12 +123,12 @@ def closed_loop(
         actuator.init(k_act),
         jnp.array(True),
         jnp.array(jnp.inf),
-        jnp.zeros(plant.n_tracked),
+        metric_sums.zeros(plant.n_tracked, plant.n_input),
     )
 
     def period(carry, step):
         k, k_step = step
-        x, s_state, c_state, a_state, alive, diverged_at, sq_sum = carry
+        x, s_state, c_state, a_state, alive, diverged_at, sums = carry
         t = k * sample_time
         ref = trajectory.reference(t)
         y = plant.output(x)
@@ -141,7 +146,7 @@ def closed_loop(
             _freeze(alive_new, a_new, a_state),
             alive_new,
             diverged_at_new,
-            sq_sum + jnp.where(alive, (ref.pos - y[: plant.n_tracked]) ** 2, 0.0),
+            metric_sums.update(sums, ref.pos - y[: plant.n_tracked], u, alive, k >= final_from),
         )
         if not record:
             return carry_new, None
@@ -167,7 +172,7 @@ def closed_loop(
         samples=None if rows is None else _unpack(rows, plant),
         final_state=carry[0],
         diverged_at=carry[5],
-        error_sq_sum=carry[6],
+        sums=carry[6],
     )
 
 
