@@ -4,6 +4,8 @@
     trackctl run NAME [--set KEY=VALUE]... [--seed N] [--out DIR] [--json]
     trackctl reproduce [NAME]... [--out DIR]
     trackctl bench [--quick] [--json]
+    trackctl campaign SPEC.toml [--out DIR] [--executor local|ray] [--workers N] [--json]
+    trackctl tune NAME --controller C --param KEY=LOW:HIGH... [--method pso|grad] [--json]
 
 Bad input (an unknown scenario, key, unit or shape) exits with status 2 and one line on
 stderr naming the file, the key and what was expected.
@@ -218,6 +220,104 @@ def bench(
         stdout.print(f"target {name}: {t['achieved']:.3g} vs {t['target']:.3g} {mark}")
     stdout.print(f"persistent compilation cache: {r['compile_s']['planar2_ctc']['cache_dir']}")
     stdout.print(r["not_yet"])
+
+
+@app.command("campaign")
+def campaign(
+    spec: Annotated[Path, typer.Argument(help="Campaign file (.toml).")],
+    out: Annotated[
+        Path | None,
+        typer.Option(help="Folder for results.duckdb and campaign.html (default out/NAME)."),
+    ] = None,
+    executor: Annotated[str, typer.Option(help="Where batches run: local or ray.")] = "local",
+    address: Annotated[
+        str | None, typer.Option(help="Ray cluster address (default: a local Ray instance).")
+    ] = None,
+    workers: Annotated[int, typer.Option(help="Local worker processes (1: this one).")] = 1,
+    batch: Annotated[int, typer.Option(help="Cases per vmapped batch.")] = 32,
+    as_json: Annotated[
+        bool, typer.Option("--json", help="Print one JSON object, nothing else.")
+    ] = False,
+) -> None:
+    """Run (or resume) a Monte Carlo / grid campaign and summarise it per controller."""
+    import time
+
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
+
+    from trackctl.campaign import runner
+    from trackctl.campaign import spec as campaign_spec
+    from trackctl.campaign.executors import executor as make_executor
+    from trackctl.campaign.record import CampaignMismatch
+    from trackctl.errors import ScenarioError
+    from trackctl.report.campaign import write_campaign_report
+    from trackctl.store import open as open_store
+
+    if batch < 1 or workers < 1:
+        _fail("--batch and --workers must be at least 1")
+    try:
+        plan = campaign_spec.load(spec)
+        chosen = make_executor(executor, workers=workers, address=address)
+    except (ScenarioError, ValueError) as exc:
+        _fail(str(exc))
+        return
+    folder = out or Path("out") / plan.name
+    start = time.perf_counter()
+    columns = (
+        TextColumn(f"{plan.name} ({chosen.name})"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("runs · {task.fields[rate]} runs/s · ETA"),
+        TimeRemainingColumn(),
+    )
+    with Progress(*columns, console=stderr, transient=as_json) as progress:
+        task = progress.add_task("runs", total=plan.planned, rate="—")
+        first: list[int] = []
+
+        def on_progress(done: int, total: int) -> None:
+            if not first:
+                first.append(done)
+            elapsed = time.perf_counter() - start
+            new = done - first[0]
+            rate = f"{new / elapsed:.3g}" if new and elapsed > 0 else "—"
+            progress.update(task, completed=done, rate=rate)
+            if not stderr.is_terminal:
+                stderr.print(f"recorded {done} of {total} runs", highlight=False)
+
+        try:
+            summary = runner.run(plan, folder, chosen, batch, on_progress)
+        except (ScenarioError, CampaignMismatch) as exc:
+            _fail(str(exc))
+            return
+    wall = time.perf_counter() - start
+    with open_store(folder / runner.DATABASE) as store:
+        page = write_campaign_report(store, plan, summary, folder / "campaign.html", wall)
+    if as_json:
+        sys.stdout.write(json.dumps(summary, default=_json_default) + "\n")
+        return
+    table = Table(title=f"campaign {plan.name}: {summary['runs']} runs in {wall:.1f} s")
+    for col in ("controller", "runs", "failure rate", "rms mean", "rms std", "rms p50"):
+        table.add_column(col, justify="left" if col == "controller" else "right")
+    for col in ("rms p95", "rms max", "max p95", "u rms mean"):
+        table.add_column(col, justify="right")
+    for c in summary["controllers"]:
+        m = c["metrics"]
+        table.add_row(
+            c["name"],
+            str(c["runs"]),
+            f"{c['failure_rate']:.3f}",
+            *(_fmt(m["rms"][s]) for s in ("mean", "std", "p50", "p95", "max")),
+            _fmt(m["max"]["p95"]),
+            _fmt(m["control_rms"]["mean"]),
+        )
+    stdout.print(table)
+    stdout.print(f"results: {folder / runner.DATABASE}")
+    stdout.print(f"report: {page}")
 
 
 def _json_default(value):

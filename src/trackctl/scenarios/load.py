@@ -42,21 +42,42 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     return path, parsed
 
 
+def set_value(raw: dict[str, Any], path: list[str], value: Any, label: str) -> None:
+    """Set ``raw[path[0]][path[1]]... = value`` in place, creating tables as needed.
+
+    Raises
+    ------
+    ValueError
+        If a key on the way holds a value, not a table; the message starts with ``label``.
+    """
+    node = raw
+    for i, part in enumerate(path[:-1]):
+        child = node.setdefault(part, {})
+        if not isinstance(child, dict):
+            raise ValueError(f"{label}: {'.'.join(path[: i + 1])} is a value, not a table")
+        node = child
+    node[path[-1]] = value
+
+
 def apply_overrides(raw: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
     """A copy of ``raw`` with each ``KEY=VALUE`` override set (tables created as needed)."""
     out = copy.deepcopy(raw)
     for text in overrides:
         path, value = parse_override(text)
-        node = out
-        for i, part in enumerate(path[:-1]):
-            child = node.setdefault(part, {})
-            if not isinstance(child, dict):
-                raise ValueError(
-                    f"--set {text!r}: {'.'.join(path[: i + 1])} is a value, not a table"
-                )
-            node = child
-        node[path[-1]] = value
+        set_value(out, path, value, f"--set {text!r}")
     return out
+
+
+def flatten_table(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"a": {"b": 1}}`` as ``{"a.b": 1}``: an override file's tables as dotted keys."""
+    flat: dict[str, Any] = {}
+    for key, value in table.items():
+        dotted_key = f"{prefix}.{key}" if prefix else key
+        if isinstance(value, dict) and value:
+            flat.update(flatten_table(value, dotted_key))
+        else:
+            flat[dotted_key] = value
+    return flat
 
 
 _TYPE_TAGS = {"float", "int", "str", "bool", "list", "dict", "none"}
