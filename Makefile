@@ -1,5 +1,6 @@
 # trackctl: `make demo` reproduces the bundled studies into out/report, `make test` runs the
 # test suite. Both create .venv (Python 3.11+) and install the package with its dev extra
+# (and the ray extra, for the Ray executor test)
 # first; `make test` also installs Debian's chromium for the report's browser test.
 
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
@@ -13,7 +14,7 @@ DEMO_SCENARIOS := planar2-ctc planar2-sensing
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,ray]'
 	touch $(STAMP)
 
 demo: $(STAMP)

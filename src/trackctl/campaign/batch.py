@@ -112,7 +112,7 @@ def signature(tree) -> tuple:
     dynamic, static = eqx.partition(tree, eqx.is_array)
     leaves, treedef = jax.tree_util.tree_flatten(dynamic)
     static_leaves, static_def = jax.tree_util.tree_flatten(static)
-    shapes = tuple((np.shape(leaf), np.result_type(leaf).str) for leaf in leaves)
+    shapes = tuple((np.shape(leaf), np.asarray(leaf).dtype.str) for leaf in leaves)
     return treedef, shapes, static_def, tuple(map(repr, static_leaves))
 
 
