@@ -1,7 +1,6 @@
 # trackctl: `make demo` reproduces the bundled studies into out/report, `make test` runs the
-# test suite. Both create .venv (Python 3.11+) and install the package with its dev extra
-# (and the ray extra, for the Ray executor test)
-# first; `make test` also installs Debian's chromium for the report's browser test.
+# test suite. Both create .venv (Python 3.11+) and install the package with its dev and ray
+# extras first (Ray for the Ray executor test); `make test` also installs Debian's chromium for the report's browser test.
 
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
