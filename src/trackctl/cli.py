@@ -1,7 +1,7 @@
 """The ``trackctl`` command line.
 
     trackctl list
-    trackctl run NAME [--set KEY=VALUE]... [--seed N] [--out DIR] [--json]
+    trackctl run NAME [--set KEY=VALUE]... [--set-file FILE] [--seed N] [--out DIR] [--json]
     trackctl reproduce [NAME]... [--out DIR]
     trackctl bench [--quick] [--json]
     trackctl campaign SPEC.toml [--out DIR] [--executor local|ray] [--workers N] [--json]
@@ -59,6 +59,12 @@ def run_scenario(
             "--set", help="Override a scenario value: KEY=VALUE (dotted KEY, TOML VALUE)."
         ),
     ] = None,
+    set_file: Annotated[
+        Path | None,
+        typer.Option(
+            "--set-file", help="Override file (TOML tables of scenario keys, from `tune`)."
+        ),
+    ] = None,
     seed: Annotated[int | None, typer.Option(help="Run seed (default: the scenario's).")] = None,
     out: Annotated[
         Path | None,
@@ -79,7 +85,7 @@ def run_scenario(
         except ValueError as exc:
             _fail(str(exc))
     try:
-        scenario = load_named(name, set_ or [])
+        scenario = load_named(name, set_ or [], set_file)
         if as_json:
             result = run(scenario, seed)
         else:
@@ -318,6 +324,82 @@ def campaign(
     stdout.print(table)
     stdout.print(f"results: {folder / runner.DATABASE}")
     stdout.print(f"report: {page}")
+
+
+@app.command("tune")
+def tune_gains(
+    name: Annotated[str, typer.Argument(help="Bundled scenario name or path to a .toml file.")],
+    controller: Annotated[str, typer.Option(help="The scenario's controller to tune.")],
+    param: Annotated[
+        list[str], typer.Option(help="A tuned key and its bounds: KEY=LOW:HIGH (repeat).")
+    ],
+    method: Annotated[str, typer.Option(help="pso (swarm) or grad (gradient).")] = "pso",
+    objective: Annotated[
+        str, typer.Option(help="Composite index, with a statistic over a campaign: rms, rms:p95.")
+    ] = "rms",
+    campaign_file: Annotated[
+        Path | None,
+        typer.Option("--campaign", help="Judge the gains on every case of this campaign file."),
+    ] = None,
+    set_: Annotated[
+        list[str] | None, typer.Option("--set", help="Override a scenario value: KEY=VALUE.")
+    ] = None,
+    iterations: Annotated[
+        int | None, typer.Option(help="PSO iterations (200) or gradient steps (40).")
+    ] = None,
+    particles: Annotated[int, typer.Option(help="Swarm size (PSO).")] = 30,
+    learning_rate: Annotated[float, typer.Option(help="Adam step in the unit box (grad).")] = 0.05,
+    seed: Annotated[int, typer.Option(help="Seeds the swarm.")] = 0,
+    out: Annotated[
+        Path | None,
+        typer.Option(help="Override file to write (default out/tune/NAME-CONTROLLER-METHOD.toml)."),
+    ] = None,
+    as_json: Annotated[
+        bool, typer.Option("--json", help="Print one JSON object, nothing else.")
+    ] = False,
+) -> None:
+    """Tune a controller's gains by swarm or by gradient through the closed loop."""
+    from trackctl.campaign import tune
+    from trackctl.errors import ScenarioError
+
+    if particles < 2 or (iterations is not None and iterations < 1):
+        _fail("--particles must be at least 2 and --iterations at least 1")
+    try:
+        problem = tune.problem_for(
+            name,
+            controller,
+            [tune.parse_param(p) for p in param],
+            tune.parse_objective(objective),
+            campaign_file,
+            set_ or [],
+        )
+        with stderr.status(f"tuning {controller} of {name} by {method} ..."):
+            result = tune.tune(
+                problem,
+                method,
+                seed=seed,
+                iterations=iterations,
+                particles=particles,
+                learning_rate=learning_rate,
+            )
+    except (ScenarioError, tune.TuneError) as exc:
+        _fail(str(exc))
+        return
+    path = out or Path("out") / "tune" / f"{result.scenario}-{controller}-{method}.toml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(tune.override_table(result), encoding="utf-8")
+    if as_json:
+        sys.stdout.write(json.dumps({**result.to_json(), "set_file": str(path)}) + "\n")
+        return
+    stdout.print(
+        f"{result.scenario} / {controller} by {method}: {result.objective} "
+        f"{_fmt(result.objective_before)} (as written) -> {_fmt(result.objective_after)} "
+        f"in {result.evaluations} evaluations over {result.cases} case(s), "
+        f"{result.wall_time:.1f} s"
+    )
+    for key, value in result.best.items():
+        stdout.print(f"  {key} = {value:.6g}")
+    stdout.print(f"override file: {path}  (trackctl run {name} --set-file {path})")
 
 
 def _json_default(value):

@@ -70,7 +70,9 @@ class RunOutcome:
 
 
 @dataclass(frozen=True)
-class _Timing:
+class LoopTiming:
+    """The static timing of a loop: what one compiled batch shares."""
+
     sample_time: float
     n_periods: int
     substeps: int
@@ -78,10 +80,10 @@ class _Timing:
     final_from: int
 
 
-def _timing(scenario) -> _Timing:
+def timing_of(scenario) -> LoopTiming:
     ts = scenario.sample_time
     n = whole_periods(scenario.duration, ts)
-    return _Timing(
+    return LoopTiming(
         sample_time=ts,
         n_periods=n,
         substeps=steps_per_period(ts, ts if scenario.plant_step is None else scenario.plant_step),
@@ -123,8 +125,12 @@ def stack(trees: list) -> tuple[Any, Any]:
     return dynamic, parts[0][1]
 
 
-def _loop_metrics(dynamic, static, key, timing: _Timing):
-    plant, controller, trajectory, sensor, actuator, x0 = eqx.combine(dynamic, static)
+def loop_metrics(inputs: tuple, key: jax.Array, timing: LoopTiming):
+    """Divergence time and the indices of one unrecorded loop (traceable, differentiable).
+
+    ``inputs`` is ``(plant, controller, trajectory, sensor, actuator, x0)``.
+    """
+    plant, controller, trajectory, sensor, actuator, x0 = inputs
     result = closed_loop(
         plant,
         controller,
@@ -145,14 +151,14 @@ def _loop_metrics(dynamic, static, key, timing: _Timing):
 
 
 @eqx.filter_jit
-def _batched(dynamic, static, keys, timing: _Timing):
+def _batched(dynamic, static, keys, timing: LoopTiming):
     def one(d, k):
-        return _loop_metrics(d, static, k, timing)
+        return loop_metrics(eqx.combine(d, static), k, timing)
 
     return jax.vmap(one)(dynamic, keys)
 
 
-def run_group(inputs: list[tuple], seeds: list[int], timing: _Timing, size: int):
+def run_group(inputs: list[tuple], seeds: list[int], timing: LoopTiming, size: int):
     """Run loops of one signature, ``size`` at a time; host arrays per run."""
     out = []
     for start in range(0, len(inputs), size):
@@ -196,7 +202,7 @@ def evaluate(task: BatchTask) -> list[RunOutcome]:
         for position, (_, scenario, parts, x0) in enumerate(built):
             loop = loop_inputs(parts, controller, x0)
             inputs.append(loop)
-            key = (signature(loop), _timing(scenario))
+            key = (signature(loop), timing_of(scenario))
             groups.setdefault(key, []).append(position)
         for (_, timing), members in groups.items():
             results = run_group(

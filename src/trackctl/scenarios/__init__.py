@@ -40,9 +40,11 @@ def find(name: str) -> Path:
     )
 
 
-def load_named(name: str, overrides: list[str] | None = None) -> Scenario:
-    """Load a bundled scenario (or a scenario file) with ``--set`` overrides."""
-    return load(find(name), overrides)
+def load_named(
+    name: str, overrides: list[str] | None = None, set_file: Path | None = None
+) -> Scenario:
+    """Load a bundled scenario (or a scenario file) with ``--set-file`` and ``--set``."""
+    return load(find(name), overrides, set_file)
 
 
 __all__ = [

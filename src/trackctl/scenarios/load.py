@@ -239,12 +239,34 @@ def read_toml(path: Path) -> dict[str, Any]:
         raise ScenarioError(str(path), "", f"cannot be read: {exc.strerror}") from None
 
 
-def load(path: Path, overrides: list[str] | None = None) -> Scenario:
-    """Read, override and validate the scenario file at ``path``."""
+def read_set_file(path: Path) -> dict[str, Any]:
+    """The dotted keys and values of an override file (``--set-file``: TOML tables of
+    scenario keys, as ``trackctl tune`` writes them)."""
+    return flatten_table(read_toml(path))
+
+
+def load(path: Path, overrides: list[str] | None = None, set_file: Path | None = None) -> Scenario:
+    """Read, override and validate the scenario file at ``path``.
+
+    Parameters
+    ----------
+    path : Path
+    overrides : list of str, optional
+        ``KEY=VALUE`` overrides (``--set``), applied last.
+    set_file : Path, optional
+        An override file (``--set-file``), applied before ``overrides``.
+    """
     overrides = list(overrides or [])
-    source = path.name + "".join(f" --set {o}" for o in overrides)
+    source = path.name
+    if set_file is not None:
+        source += f" --set-file {set_file}"
+    source += "".join(f" --set {o}" for o in overrides)
     try:
-        raw = apply_overrides(read_toml(path), overrides)
+        raw = read_toml(path)
+        if set_file is not None:
+            for key, value in read_set_file(set_file).items():
+                set_value(raw, key.split("."), value, f"--set-file {set_file}: {key}")
+        raw = apply_overrides(raw, overrides)
     except ValueError as exc:
         if isinstance(exc, ScenarioError):
             raise

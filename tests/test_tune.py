@@ -1,0 +1,147 @@
+"""Gain tuning: PSO and projected Adam on known optima, gradients through the loop, the CLI."""
+
+import json
+import subprocess
+import sys
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from trackctl.campaign import grad, pso, tune
+from trackctl.scenarios import load_named, run
+
+CENTRE = np.array([0.3, -1.2, 2.5])
+
+
+def bowl(x):
+    """A convex quadratic with its minimum 0 at CENTRE, inside the box below."""
+    return np.sum((np.atleast_2d(x) - CENTRE) ** 2 * np.array([1.0, 4.0, 0.25]), axis=-1)
+
+
+LOW, HIGH = np.array([-2.0, -3.0, 0.0]), np.array([2.0, 3.0, 5.0])
+
+
+def test_pso_finds_the_minimum_of_a_convex_bowl():
+    result = pso.minimize(bowl, LOW, HIGH, seed=1)
+    np.testing.assert_allclose(result.best, CENTRE, atol=2e-3)
+    assert result.best_value < 1e-5
+    assert all(a >= b for a, b in zip(result.history, result.history[1:], strict=False))
+    assert result.converged and result.evaluations == 30 * len(result.history)
+
+
+def test_pso_stays_in_the_box_and_treats_non_finite_as_worst():
+    def f(x):
+        x = np.atleast_2d(x)
+        return np.where(x[:, 0] > 0.5, np.nan, (x[:, 0] - 3.0) ** 2)  # best feasible: 0.5
+
+    result = pso.minimize(f, np.array([-1.0]), np.array([1.0]), seed=0, iterations=60)
+    assert -1.0 <= result.best[0] <= 0.5 and result.best[0] == pytest.approx(0.5, abs=1e-2)
+
+
+def test_projected_adam_reaches_the_bowl_minimum_and_a_bound():
+    def value_and_grad(x):
+        w = jnp.array([1.0, 4.0, 0.25])
+        return jnp.sum(w * (x - CENTRE) ** 2), 2 * w * (x - CENTRE)
+
+    found = grad.descend(value_and_grad, LOW, HIGH, HIGH, iterations=400, learning_rate=0.02)
+    np.testing.assert_allclose(found.best, CENTRE, atol=2e-3)
+    # With the centre outside the box, the answer is the projection onto the bound.
+    shifted = grad.descend(value_and_grad, LOW, np.array([2.0, -2.0, 5.0]), LOW, iterations=300)
+    assert shifted.best[1] == pytest.approx(-2.0, abs=1e-6)
+
+
+def short_problem(controller="pd", keys=("kp", "kd"), bounds=((100, 3000), (5, 300))):
+    params = [tune.Param(k, lo, hi) for k, (lo, hi) in zip(keys, bounds, strict=True)]
+    return tune.problem_for(
+        "planar2-ctc", controller, params, tune.Objective("rms"), None, ["duration=0.2"]
+    )
+
+
+def test_gradient_through_the_loop_matches_central_differences():
+    problem = short_problem()
+    value_and_grad = problem.value_and_grad()
+    theta = np.array([800.0, 60.0])
+    value, gradient = value_and_grad(theta)
+    # The same objective built from the scenario table (not through the gradient path).
+    assert float(value) == pytest.approx(float(problem.evaluate(theta)[0]), rel=1e-12)
+    for i, h in enumerate([1e-2, 1e-3]):
+        step = np.zeros(2)
+        step[i] = h
+        up = float(value_and_grad(theta + step)[0])
+        down = float(value_and_grad(theta - step)[0])
+        # Central differences: O(h²) truncation; rounding about 1e-16·f/h. Both ≪ 1e-6.
+        np.testing.assert_allclose(gradient[i], (up - down) / (2 * h), rtol=1e-6)
+    assert float(gradient[0]) < 0  # stiffer PD tracks better here
+
+
+def test_gradient_tuning_refuses_keys_it_cannot_follow():
+    with pytest.raises(tune.TuneError, match="derives other values"):
+        short_problem("pid", ("ki",), ((100, 1000),)).value_and_grad()
+    # PID's default tracking time sqrt(Ti Td) = sqrt(kd / ki) does not depend on kp.
+    short_problem("pid", ("kp",), ((100, 1000),)).value_and_grad()
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [("kp", "KEY=LOW:HIGH"), ("kp=3:1", "LOW <= HIGH"), ("kp=a:b", "KEY=LOW:HIGH")],
+)
+def test_bad_params_are_refused(text, message):
+    with pytest.raises(tune.TuneError, match=message):
+        tune.parse_param(text)
+
+
+def test_objectives_parse_and_reduce():
+    assert tune.parse_objective("rms") == tune.Objective("rms", "mean")
+    objective = tune.parse_objective("max:p95")
+    assert objective.reduce(np.arange(101.0)) == pytest.approx(95.0)
+    with pytest.raises(tune.TuneError, match="unknown index"):
+        tune.parse_objective("rmse")
+    with pytest.raises(tune.TuneError, match="unknown statistic"):
+        tune.parse_objective("rms:median")
+
+
+@pytest.mark.parametrize("method", ["pso", "grad"])
+def test_cli_tune_improves_and_writes_a_set_file(tmp_path, method):
+    set_file = tmp_path / f"pd-{method}.toml"
+    cmd = [
+        sys.executable, "-m", "trackctl.cli", "tune", "planar2-ctc", "--controller", "pd",
+        "--param", "kp=10:2000", "--param", "kd=1:200", "--method", method,
+        "--set", "duration=1", "--iterations", "8", "--particles", "8",
+        "--out", str(set_file), "--json",
+    ]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout)
+    assert set(result["best"]) == {"kp", "kd"}
+    assert result["objective_after"] < result["objective_before"]
+    scenario = load_named("planar2-ctc", ["duration=1"], set_file)
+    pd = next(r for r in run(scenario).runs if r.name == "pd")
+    assert pd.metrics.composite["rms"] == pytest.approx(result["objective_after"], rel=1e-9)
+
+
+def test_cli_tune_on_a_campaign_statistic(tmp_path):
+    spec = tmp_path / "payload.toml"
+    spec.write_text(
+        '[campaign]\nname = "p"\nscenario = "planar2-ctc"\ndraws = 4\n'
+        '[set]\nduration = "0.5 s"\n'
+        '[draw."plant.payload"]\nuniform = [0.5, 1.5]\nrelative = true\n'
+    )
+    cmd = [
+        sys.executable, "-m", "trackctl.cli", "tune", "planar2-ctc", "--controller", "ctc",
+        "--param", "kp=50:1000", "--method", "grad", "--campaign", str(spec),
+        "--objective", "rms:p95", "--iterations", "5", "--out", str(tmp_path / "o.toml"),
+        "--json",
+    ]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout)
+    assert result["cases"] == 4 and result["objective"] == "rms:p95"
+    assert result["objective_after"] < result["objective_before"]
+
+
+def test_cli_tune_bad_input_exits_2():
+    cmd = [sys.executable, "-m", "trackctl.cli", "tune", "planar2-ctc", "--controller", "lqr",
+           "--param", "kp=1:2"]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "no controller 'lqr'" in proc.stderr
