@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from trackctl.bench import numpy_ctc_loop
+from trackctl.bench import numpy_batch_ctc_rate, numpy_ctc_loop
 from trackctl.scenarios import load_named, run
 
 
@@ -11,6 +11,15 @@ def test_numpy_anchor_matches_jitted_loop():
     scenario = load_named("planar2-ctc", ["duration=1.0"])
     jitted = next(r for r in run(scenario).runs if r.name == "ctc").trace.state
     np.testing.assert_allclose(numpy_ctc_loop(scenario), jitted, rtol=1e-9, atol=1e-9)
+
+
+def test_numpy_batch_anchor_matches_the_single_loop():
+    """Each arm of the vectorised numpy batch is the single numpy loop with its payload."""
+    payloads = np.array([0.6, 1.2, 1.8])
+    _, final = numpy_batch_ctc_rate(load_named("planar2-ctc"), payloads, 500)
+    for i, payload in enumerate(payloads):
+        single = load_named("planar2-ctc", ["duration=0.501", f"plant.payload={payload}"])
+        np.testing.assert_allclose(final[i], numpy_ctc_loop(single)[-1], rtol=1e-12, atol=1e-12)
 
 
 def test_compiled_step_equals_the_step():
@@ -54,3 +63,5 @@ def test_bench_quick_json_has_the_keys():
     assert data["single_steps_per_s"]["planar2_ctc"]["median"] > 0
     assert set(data["step_latency_us"]) == {"ctc", "pd", "pd_gravity", "pid"}
     assert data["anchors"]["numpy_planar2_ctc_steps_per_s"] > 0
+    assert data["anchors"]["numpy_batch_planar2_ctc_arm_steps_per_s"] > 0
+    assert data["campaign"]["runs"] == 150 and data["campaign"]["arm_steps_per_s"] > 0

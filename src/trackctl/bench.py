@@ -33,6 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from trackctl import registry
+from trackctl.core.integrators import whole_periods
 from trackctl.core.realtime import compiled_step
 from trackctl.core.simulate import _closed_loop_jit, closed_loop
 from trackctl.core.types import Measurement, Reference
@@ -46,37 +47,49 @@ TARGETS = {
     "planar2 single run vs numpy loop": 100.0,
     "planar2 batch, arm-steps/s": 2e7,
     "controller step latency median, µs (max over controllers)": 20.0,
+    "planar2 campaign, 1000 draws × 3 controllers, wall s": 60.0,
 }
-"""Issue 8's targets on the 2-core machine (latency: an upper bound)."""
+"""Issues 8 and 9's targets on the 2-core machine (latency and wall time: upper bounds)."""
 
 
-def _planar2_numpy(p: dict[str, float]):
-    """Closed-form planar2 dynamics in numpy (the same equations as ``Planar2``)."""
-    a2 = p["I2"] + p["m2"] * p["lc2"] ** 2 + p["payload"] * p["l2"] ** 2
-    sx = p["m2"] * p["lc2"] * np.cos(p["delta2"]) + p["payload"] * p["l2"]
+def _planar2_numpy(p: dict[str, Any]):
+    """Closed-form planar2 dynamics in numpy (the same equations as ``Planar2``).
+
+    ``p["payload"]`` may be an array of N payloads; then ``q``, ``qd`` are ``(N, 2)`` and
+    the mass matrices ``(N, 2, 2)`` (a numpy-vectorised batch of arms).
+    """
+    payload = np.asarray(p["payload"], dtype=float)
+    a2 = p["I2"] + p["m2"] * p["lc2"] ** 2 + payload * p["l2"] ** 2
+    sx = p["m2"] * p["lc2"] * np.cos(p["delta2"]) + payload * p["l2"]
     sy = p["m2"] * p["lc2"] * np.sin(p["delta2"])
-    a1 = p["I1"] + p["m1"] * p["lc1"] ** 2 + (p["m2"] + p["payload"]) * p["l1"] ** 2 + a2
+    a1 = p["I1"] + p["m1"] * p["lc1"] ** 2 + (p["m2"] + payload) * p["l1"] ** 2 + a2
     a3, a4, g = p["l1"] * sx, p["l1"] * sy, p["gravity"]
-    g1c = g * (p["m1"] * p["lc1"] + (p["m2"] + p["payload"]) * p["l1"])
+    g1c = g * (p["m1"] * p["lc1"] + (p["m2"] + payload) * p["l1"])
     fric = np.asarray(p["friction"])
 
     def mass_bias(q, qd):
-        c2, s2 = np.cos(q[1]), np.sin(q[1])
-        m = np.array(
-            [[a1 + 2 * a3 * c2 + 2 * a4 * s2, a2 + a3 * c2 + a4 * s2], [a2 + a3 * c2 + a4 * s2, a2]]
+        c2, s2 = np.cos(q[..., 1]), np.sin(q[..., 1])
+        m12 = a2 + a3 * c2 + a4 * s2
+        m = np.stack(
+            [np.stack([a1 + 2 * a3 * c2 + 2 * a4 * s2, m12], -1), np.stack([m12, a2 + 0 * c2], -1)],
+            -2,
         )
         h = a3 * s2 - a4 * c2
-        q12 = q[0] + q[1]
+        q12 = q[..., 0] + q[..., 1]
         g2 = g * (sx * np.cos(q12) + sy * np.sin(q12))
-        bias = np.array(
-            [
-                -h * qd[1] * qd[0] - h * (qd[0] + qd[1]) * qd[1] + g1c * np.cos(q[0]) + g2,
-                h * qd[0] ** 2 + g2,
-            ]
-        )
+        b1 = -h * qd[..., 1] * qd[..., 0] - h * (qd[..., 0] + qd[..., 1]) * qd[..., 1]
+        bias = np.stack([b1 + g1c * np.cos(q[..., 0]) + g2, h * qd[..., 0] ** 2 + g2], -1)
         return m, bias + fric * qd
 
     return mass_bias
+
+
+def _solve2(m: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``m⁻¹ b`` for (batches of) 2×2 matrices, by the explicit inverse."""
+    det = m[..., 0, 0] * m[..., 1, 1] - m[..., 0, 1] * m[..., 1, 0]
+    x0 = (m[..., 1, 1] * b[..., 0] - m[..., 0, 1] * b[..., 1]) / det
+    x1 = (m[..., 0, 0] * b[..., 1] - m[..., 1, 0] * b[..., 0]) / det
+    return np.stack([x0, x1], -1)
 
 
 def numpy_ctc_loop(scenario, controller: str = "ctc") -> np.ndarray:
@@ -97,7 +110,7 @@ def numpy_ctc_loop(scenario, controller: str = "ctc") -> np.ndarray:
 
     def f(x, u):
         m, bias = true(x[:2], x[2:])
-        return np.concatenate([x[2:], np.linalg.solve(m, u - bias)])
+        return np.concatenate([x[2:], _solve2(m, u - bias)])
 
     x = np.concatenate([off, np.zeros(2)])
     integral = np.zeros(2)
@@ -112,7 +125,7 @@ def numpy_ctc_loop(scenario, controller: str = "ctc") -> np.ndarray:
         states[k] = x
         e, ed = pos - x[:2], vel - x[2:]
         m, bias = model(x[:2], x[2:])
-        u = m @ (acc + kv * ed + kp * e + ki * integral) + bias
+        u = (m * (acc + kv * ed + kp * e + ki * integral)[..., None, :]).sum(-1) + bias
         integral = integral + ts * e
         k1 = f(x, u)
         k2 = f(x + ts / 2 * k1, u)
@@ -120,6 +133,76 @@ def numpy_ctc_loop(scenario, controller: str = "ctc") -> np.ndarray:
         k4 = f(x + ts * k3, u)
         x = x + ts / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     return states
+
+
+def numpy_batch_ctc_rate(scenario, payloads: np.ndarray, n: int, controller: str = "ctc"):
+    """Arm-steps/s of the planar2 CTC loop as a numpy-vectorised batch (arms on the array
+    axis, a Python loop over ``n`` periods); returns ``(rate, final states (N, 4))``."""
+    true = _planar2_numpy({**scenario.plant.model_dump(), "payload": payloads})
+    model = _planar2_numpy(scenario.nominal.model_dump())
+    ctc = scenario.controllers[controller]
+    kp, kv, ki = (np.broadcast_to(np.asarray(v, float), (2,)) for v in (ctc.kp, ctc.kv, ctc.ki))
+    traj = scenario.trajectory
+    a, w = np.asarray(traj.amplitude), np.broadcast_to(np.asarray(traj.angular_frequency), (2,))
+    off = np.broadcast_to(np.asarray(traj.offset, float), (2,))
+    ts = scenario.sample_time
+
+    def f(x, u):
+        m, bias = true(x[:, :2], x[:, 2:])
+        return np.concatenate([x[:, 2:], _solve2(m, u - bias)], axis=1)
+
+    x = np.tile(np.concatenate([off, np.zeros(2)]), (payloads.size, 1))
+    integral = np.zeros((payloads.size, 2))
+    start = time.perf_counter()
+    for k in range(n):
+        t = k * ts
+        pos, vel, acc = (
+            off + a * (1 - np.cos(w * t)),
+            a * w * np.sin(w * t),
+            a * w**2 * np.cos(w * t),
+        )
+        e, ed = pos - x[:, :2], vel - x[:, 2:]
+        m, bias = model(x[:, :2], x[:, 2:])
+        u = (m * (acc + kv * ed + kp * e + ki * integral)[:, None, :]).sum(-1) + bias
+        integral = integral + ts * e
+        k1 = f(x, u)
+        k2 = f(x + ts / 2 * k1, u)
+        k3 = f(x + ts / 2 * k2, u)
+        k4 = f(x + ts * k3, u)
+        x = x + ts / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return payloads.size * n / (time.perf_counter() - start), x
+
+
+CAMPAIGN_SPEC = """
+[campaign]
+name = "bench-payload"
+scenario = "planar2-ctc"
+draws = {draws}
+seed = 0
+[set]
+duration = "{duration} s"
+[draw."plant.payload"]
+uniform = [0.5, 1.5]
+relative = true
+"""
+
+
+def campaign_rate(draws: int, duration: float = 10.0) -> dict[str, float]:
+    """Wall time of a fresh ``planar2-ctc`` payload campaign (``draws`` × 3 controllers),
+    compilation, building and recording included, and its arm-steps/s."""
+    import tempfile
+
+    from trackctl.campaign import runner, spec
+
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "bench.toml"
+        path.write_text(CAMPAIGN_SPEC.format(draws=draws, duration=duration))
+        campaign = spec.load(path)
+        start = time.perf_counter()
+        runner.run(campaign, Path(folder) / "out")
+        wall = time.perf_counter() - start
+    steps = campaign.planned * whole_periods(duration, campaign.scenario.sample_time)
+    return {"runs": campaign.planned, "wall_s": wall, "arm_steps_per_s": steps / wall}
 
 
 def n_steps(scenario) -> int:
@@ -302,6 +385,10 @@ def measure(quick: bool = False) -> dict[str, Any]:
         "serial6_ctc_256": None,
     }
     latency = step_latency(500 if quick else 3000)
+    campaign = campaign_rate(50, 2.0) if quick else campaign_rate(1000)
+    numpy_batch, _ = numpy_batch_ctc_rate(
+        demo, float(demo.plant.payload) * np.linspace(0.5, 1.5, 1000), 200 if quick else 1000
+    )
     start = time.perf_counter()
     numpy_ctc_loop(demo)
     try:
@@ -313,6 +400,7 @@ def measure(quick: bool = False) -> dict[str, Any]:
         "python_control_planar2_pd_steps_per_s": python_control,
         "pinocchio_serial6_ctc_steps_per_s": None,
         "mujoco_serial6_steps_per_s": None,
+        "numpy_batch_planar2_ctc_arm_steps_per_s": numpy_batch,
     }
     ratios = {
         "planar2_ctc_vs_numpy": single["planar2_ctc"]["median"]
@@ -322,6 +410,7 @@ def measure(quick: bool = False) -> dict[str, Any]:
         else single["planar2_pd"]["median"] / python_control,
         "sensing_chain_rate_fraction": single["planar2_sensing_ctc"]["median"]
         / single["planar2_sensing_ctc_ideal_chain"]["median"],
+        "campaign_vs_numpy_batch": campaign["arm_steps_per_s"] / numpy_batch,
     }
     achieved = {
         "planar2 single run, steps/s": single["planar2_ctc"]["median"],
@@ -330,12 +419,17 @@ def measure(quick: bool = False) -> dict[str, Any]:
         "controller step latency median, µs (max over controllers)": max(
             v["median"] for v in latency.values()
         ),
+        "planar2 campaign, 1000 draws × 3 controllers, wall s": campaign["wall_s"],
     }
+    if quick:  # 50 short draws say nothing about the 1000-draw target
+        del achieved["planar2 campaign, 1000 draws × 3 controllers, wall s"]
     targets = {
         name: {
             "target": TARGETS[name],
             "achieved": value,
-            "met": value <= TARGETS[name] if "latency" in name else value >= TARGETS[name],
+            "met": value <= TARGETS[name]
+            if ("latency" in name or "wall" in name)
+            else value >= TARGETS[name],
         }
         for name, value in achieved.items()
     }
@@ -347,6 +441,7 @@ def measure(quick: bool = False) -> dict[str, Any]:
         "batch_arm_steps_per_s": batch,
         "step_latency_us": latency,
         "compile_s": compile_s,
+        "campaign": campaign,
         "anchors": anchors,
         "ratios": ratios,
         "targets": targets,

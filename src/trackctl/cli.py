@@ -216,6 +216,13 @@ def bench(
         )
     for name, v in r["compile_s"].items():
         table.add_row(f"{name} compile cold / warm, s", f"{v['cold']:.2f}", "", f"{v['warm']:.2f}")
+    c = r["campaign"]
+    table.add_row(
+        f"campaign planar2-ctc, {c['runs']} runs: wall s / arm-steps/s",
+        f"{c['wall_s']:.1f}",
+        "",
+        f"{c['arm_steps_per_s']:.3g}",
+    )
     for name, v in r["anchors"].items():
         table.add_row(f"anchor {name}", "—" if v is None else f"{v:.3g}", "", "")
     for name, v in r["ratios"].items():
