@@ -52,12 +52,38 @@ TARGETS = {
 """Issues 8 and 9's targets on the 2-core machine (latency and wall time: upper bounds)."""
 
 
-def _planar2_numpy(p: dict[str, Any]):
-    """Closed-form planar2 dynamics in numpy (the same equations as ``Planar2``).
+def _planar2_numpy(p: dict[str, float]):
+    """Closed-form planar2 dynamics in numpy (the same equations as ``Planar2``)."""
+    a2 = p["I2"] + p["m2"] * p["lc2"] ** 2 + p["payload"] * p["l2"] ** 2
+    sx = p["m2"] * p["lc2"] * np.cos(p["delta2"]) + p["payload"] * p["l2"]
+    sy = p["m2"] * p["lc2"] * np.sin(p["delta2"])
+    a1 = p["I1"] + p["m1"] * p["lc1"] ** 2 + (p["m2"] + p["payload"]) * p["l1"] ** 2 + a2
+    a3, a4, g = p["l1"] * sx, p["l1"] * sy, p["gravity"]
+    g1c = g * (p["m1"] * p["lc1"] + (p["m2"] + p["payload"]) * p["l1"])
+    fric = np.asarray(p["friction"])
 
-    ``p["payload"]`` may be an array of N payloads; then ``q``, ``qd`` are ``(N, 2)`` and
-    the mass matrices ``(N, 2, 2)`` (a numpy-vectorised batch of arms).
-    """
+    def mass_bias(q, qd):
+        c2, s2 = np.cos(q[1]), np.sin(q[1])
+        m = np.array(
+            [[a1 + 2 * a3 * c2 + 2 * a4 * s2, a2 + a3 * c2 + a4 * s2], [a2 + a3 * c2 + a4 * s2, a2]]
+        )
+        h = a3 * s2 - a4 * c2
+        q12 = q[0] + q[1]
+        g2 = g * (sx * np.cos(q12) + sy * np.sin(q12))
+        bias = np.array(
+            [
+                -h * qd[1] * qd[0] - h * (qd[0] + qd[1]) * qd[1] + g1c * np.cos(q[0]) + g2,
+                h * qd[0] ** 2 + g2,
+            ]
+        )
+        return m, bias + fric * qd
+
+    return mass_bias
+
+
+def _planar2_numpy_batch(p: dict[str, Any]):
+    """``_planar2_numpy`` for a batch: ``p["payload"]`` is an array of N payloads, ``q`` and
+    ``qd`` are ``(N, 2)`` and the mass matrices ``(N, 2, 2)``."""
     payload = np.asarray(p["payload"], dtype=float)
     a2 = p["I2"] + p["m2"] * p["lc2"] ** 2 + payload * p["l2"] ** 2
     sx = p["m2"] * p["lc2"] * np.cos(p["delta2"]) + payload * p["l2"]
@@ -110,7 +136,7 @@ def numpy_ctc_loop(scenario, controller: str = "ctc") -> np.ndarray:
 
     def f(x, u):
         m, bias = true(x[:2], x[2:])
-        return np.concatenate([x[2:], _solve2(m, u - bias)])
+        return np.concatenate([x[2:], np.linalg.solve(m, u - bias)])
 
     x = np.concatenate([off, np.zeros(2)])
     integral = np.zeros(2)
@@ -125,7 +151,7 @@ def numpy_ctc_loop(scenario, controller: str = "ctc") -> np.ndarray:
         states[k] = x
         e, ed = pos - x[:2], vel - x[2:]
         m, bias = model(x[:2], x[2:])
-        u = (m * (acc + kv * ed + kp * e + ki * integral)[..., None, :]).sum(-1) + bias
+        u = m @ (acc + kv * ed + kp * e + ki * integral) + bias
         integral = integral + ts * e
         k1 = f(x, u)
         k2 = f(x + ts / 2 * k1, u)
@@ -138,8 +164,8 @@ def numpy_ctc_loop(scenario, controller: str = "ctc") -> np.ndarray:
 def numpy_batch_ctc_rate(scenario, payloads: np.ndarray, n: int, controller: str = "ctc"):
     """Arm-steps/s of the planar2 CTC loop as a numpy-vectorised batch (arms on the array
     axis, a Python loop over ``n`` periods); returns ``(rate, final states (N, 4))``."""
-    true = _planar2_numpy({**scenario.plant.model_dump(), "payload": payloads})
-    model = _planar2_numpy(scenario.nominal.model_dump())
+    true = _planar2_numpy_batch({**scenario.plant.model_dump(), "payload": payloads})
+    model = _planar2_numpy_batch(scenario.nominal.model_dump())
     ctc = scenario.controllers[controller]
     kp, kv, ki = (np.broadcast_to(np.asarray(v, float), (2,)) for v in (ctc.kp, ctc.kv, ctc.ki))
     traj = scenario.trajectory

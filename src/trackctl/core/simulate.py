@@ -54,15 +54,17 @@ class LoopSamples(NamedTuple):
 class LoopResult(NamedTuple):
     """Everything one run returns from the device.
 
-    ``samples`` is None when the loop ran with ``record=False``; ``sums`` (the running sums
-    of the tracking indices over the valid periods, ``trackctl.core.metric_sums``) is always
-    there, so a batch of runs yields its indices without storing traces.
+    With ``record=True``, ``samples`` holds every period and ``sums`` is None (the indices
+    come from the trace); with ``record=False`` it is the other way round: ``sums`` holds
+    the running sums of the tracking indices over the valid periods
+    (``trackctl.core.metric_sums``), so a batch of runs yields its indices without traces.
+    Keeping the sums while recording made the single-run loop about 3× slower.
     """
 
     samples: LoopSamples | None
     final_state: jax.Array
     diverged_at: jax.Array
-    sums: MetricSums
+    sums: MetricSums | None
 
 
 def _freeze(alive: jax.Array, new, old):
@@ -123,7 +125,7 @@ def closed_loop(
         actuator.init(k_act),
         jnp.array(True),
         jnp.array(jnp.inf),
-        metric_sums.zeros(plant.n_tracked, plant.n_input),
+        None if record else metric_sums.zeros(plant.n_tracked, plant.n_input),
     )
 
     def period(carry, step):
@@ -146,7 +148,11 @@ def closed_loop(
             _freeze(alive_new, a_new, a_state),
             alive_new,
             diverged_at_new,
-            metric_sums.update(sums, ref.pos - y[: plant.n_tracked], u, alive, k >= final_from),
+            None
+            if record
+            else metric_sums.update(
+                sums, ref.pos - y[: plant.n_tracked], u, alive, k >= final_from
+            ),
         )
         if not record:
             return carry_new, None
