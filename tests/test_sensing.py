@@ -163,3 +163,11 @@ def test_built_scenario_chains_are_in_file_order():
         "StochasticLag",
     ]
     assert [type(s).__name__ for s in parts.actuator.stages] == ["Saturation"]
+
+
+def test_quantizer_rounds_exactly_and_passes_derivatives_straight_through():
+    from trackctl.sensing.quantizer import round_straight_through
+
+    x = jnp.linspace(-3.0, 3.0, 61)
+    np.testing.assert_array_equal(round_straight_through(x), jnp.round(x))
+    np.testing.assert_array_equal(jax.vmap(jax.grad(round_straight_through))(x), 1.0)

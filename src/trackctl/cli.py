@@ -406,6 +406,12 @@ def tune_gains(
     )
     for key, value in result.best.items():
         stdout.print(f"  {key} = {value:.6g}")
+    if not result.objective_after < result.objective_before:
+        stderr.print(
+            "[yellow]note:[/] the best gains found in the bounds are no better than the "
+            "scenario's own; its gains may lie outside the bounds or differ per channel, "
+            "while each --param sets one number on every channel"
+        )
     stdout.print(f"override file: {path}  (trackctl run {name} --set-file {path})")
 
 

@@ -155,6 +155,7 @@ class TuneResult:
             "evaluations": self.evaluations,
             "cases": self.cases,
             "wall_time": self.wall_time,
+            "improved": bool(self.objective_after < self.objective_before),
         }
 
 

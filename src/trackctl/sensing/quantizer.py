@@ -10,10 +10,29 @@ from trackctl.core.params import param
 from trackctl.core.types import Measurement
 
 
+@jax.custom_jvp
+def round_straight_through(x: jax.Array) -> jax.Array:
+    """``jnp.round(x)``, whose derivative is taken as 1 (a straight-through estimator).
+
+    The true derivative of rounding is 0 almost everywhere, which would hide the plant's
+    response from a gradient taken through the closed loop (``trackctl tune --method
+    grad``); the encoder's mean response, the identity, is what a gain gradient needs.
+    The value is exactly ``jnp.round(x)``.
+    """
+    return jnp.round(x)
+
+
+@round_straight_through.defjvp
+def _round_jvp(primals, tangents):
+    (x,), (dx,) = primals, tangents
+    return jnp.round(x), dx
+
+
 class Quantizer(eqx.Module):
     """Round each channel to the nearest multiple of its resolution: ``y_q = r·round(y/r)``.
 
-    The quantization error is at most half a count, ``|y_q − y| <= r/2``. An encoder with
+    The quantization error is at most half a count, ``|y_q − y| <= r/2``. Derivatives pass
+    straight through the rounding (``round_straight_through``). An encoder with
     ``N`` counts per revolution has ``r = 2π/N`` rad (004: 5000 ppr; a linear encoder gives
     ``r`` in m directly).
 
@@ -31,5 +50,5 @@ class Quantizer(eqx.Module):
     def step(self, state, meas: Measurement, t, key):
         r = self.resolution
         safe = jnp.where(r > 0, r, 1.0)
-        value = jnp.where(r > 0, safe * jnp.round(meas.value / safe), meas.value)
+        value = jnp.where(r > 0, safe * round_straight_through(meas.value / safe), meas.value)
         return state, Measurement(value=value, age=meas.age, noise=meas.noise)
