@@ -235,7 +235,7 @@ def test_cli_bad_campaign_exits_2(tmp_path):
 
 
 @pytest.mark.ray
-@pytest.mark.filterwarnings("ignore:os.fork\(\) was called:RuntimeWarning")  # Ray fork+execs
+@pytest.mark.filterwarnings(r"ignore:os.fork\(\) was called:RuntimeWarning")  # Ray fork+execs
 def test_local_and_ray_executors_give_identical_metrics(tmp_path):
     pytest.importorskip("ray", reason="the ray extra is not installed")
     path = write_spec(tmp_path)
