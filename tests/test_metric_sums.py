@@ -4,6 +4,7 @@ import jax
 import numpy as np
 import pytest
 
+from trackctl.campaign.batch import initial_state, loop_inputs
 from trackctl.core import metric_sums
 from trackctl.core.simulate import closed_loop
 from trackctl.metrics import METRIC_KEYS, run_metrics
@@ -23,14 +24,8 @@ def test_sums_match_trace_metrics(name):
         trace_metrics = run_metrics(
             run_controller(scenario, parts, controller, 7).trace, scenario.metrics.final_window
         )
-        x0 = parts.plant.initial_state(parts.trajectory.reference(0.0))
         result = closed_loop(
-            parts.plant,
-            parts.controllers[controller],
-            parts.trajectory,
-            parts.sensor,
-            parts.actuator,
-            x0,
+            *loop_inputs(parts, controller, initial_state(parts)),
             jax.random.key(7),
             sample_time=scenario.sample_time,
             n_periods=n_periods,

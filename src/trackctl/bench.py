@@ -33,6 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from trackctl import registry
+from trackctl.campaign.batch import initial_state, loop_inputs
 from trackctl.core.integrators import whole_periods
 from trackctl.core.realtime import compiled_step
 from trackctl.core.simulate import _closed_loop_jit, closed_loop
@@ -118,6 +119,16 @@ def _solve2(m: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack([x0, x1], -1)
 
 
+def _ctc_and_reference(scenario, controller: str) -> tuple[np.ndarray, ...]:
+    """CTC gains ``kp, kv, ki`` and the 1 − cos reference's ``amplitude, ω, offset``."""
+    ctc = scenario.controllers[controller]
+    traj = scenario.trajectory
+    return tuple(
+        np.broadcast_to(np.asarray(v, float), (2,))
+        for v in (ctc.kp, ctc.kv, ctc.ki, traj.amplitude, traj.angular_frequency, traj.offset)
+    )
+
+
 def numpy_ctc_loop(scenario, controller: str = "ctc") -> np.ndarray:
     """The planar2 computed-torque loop as a numpy Python loop; returns the states (N, 4).
 
@@ -126,11 +137,7 @@ def numpy_ctc_loop(scenario, controller: str = "ctc") -> np.ndarray:
     """
     true = _planar2_numpy(scenario.plant.model_dump())
     model = _planar2_numpy(scenario.nominal.model_dump())
-    ctc = scenario.controllers[controller]
-    kp, kv, ki = (np.broadcast_to(np.asarray(v, float), (2,)) for v in (ctc.kp, ctc.kv, ctc.ki))
-    traj = scenario.trajectory
-    a, w = np.asarray(traj.amplitude), np.broadcast_to(np.asarray(traj.angular_frequency), (2,))
-    off = np.broadcast_to(np.asarray(traj.offset, float), (2,))
+    kp, kv, ki, a, w, off = _ctc_and_reference(scenario, controller)
     ts = scenario.sample_time
     n = n_steps(scenario)
 
@@ -166,11 +173,7 @@ def numpy_batch_ctc_rate(scenario, payloads: np.ndarray, n: int, controller: str
     axis, a Python loop over ``n`` periods); returns ``(rate, final states (N, 4))``."""
     true = _planar2_numpy_batch({**scenario.plant.model_dump(), "payload": payloads})
     model = _planar2_numpy_batch(scenario.nominal.model_dump())
-    ctc = scenario.controllers[controller]
-    kp, kv, ki = (np.broadcast_to(np.asarray(v, float), (2,)) for v in (ctc.kp, ctc.kv, ctc.ki))
-    traj = scenario.trajectory
-    a, w = np.asarray(traj.amplitude), np.broadcast_to(np.asarray(traj.angular_frequency), (2,))
-    off = np.broadcast_to(np.asarray(traj.offset, float), (2,))
+    kp, kv, ki, a, w, off = _ctc_and_reference(scenario, controller)
     ts = scenario.sample_time
 
     def f(x, u):
@@ -243,15 +246,7 @@ def _stats(values: list[float]) -> dict[str, float]:
 def _loop_args(scenario, controller: str):
     parts = build(scenario)
     substeps = round(scenario.sample_time / (scenario.plant_step or scenario.sample_time))
-    x0 = parts.plant.initial_state(parts.trajectory.reference(0.0))
-    args = (
-        parts.plant,
-        parts.controllers[controller],
-        parts.trajectory,
-        parts.sensor,
-        parts.actuator,
-        x0,
-    )
+    args = loop_inputs(parts, controller, initial_state(parts))
     return args, {
         "sample_time": scenario.sample_time,
         "n_periods": n_steps(scenario),

@@ -130,14 +130,8 @@ def loop_metrics(inputs: tuple, key: jax.Array, timing: LoopTiming):
 
     ``inputs`` is ``(plant, controller, trajectory, sensor, actuator, x0)``.
     """
-    plant, controller, trajectory, sensor, actuator, x0 = inputs
     result = closed_loop(
-        plant,
-        controller,
-        trajectory,
-        sensor,
-        actuator,
-        x0,
+        *inputs,
         key,
         sample_time=timing.sample_time,
         n_periods=timing.n_periods,
