@@ -75,6 +75,34 @@ def test_gradient_through_the_loop_matches_central_differences():
     assert float(gradient[0]) < 0  # stiffer PD tracks better here
 
 
+def test_per_channel_parameters_keep_the_other_channels():
+    params = [tune.parse_param("kp[1]=50:2000"), tune.parse_param("kd=1:300")]
+    assert params[0] == tune.Param("kp", 50.0, 2000.0, 1) and params[0].name == "kp[1]"
+    problem = tune.problem_for(
+        "planar2-ctc", "pd", params, tune.Objective(), None, ["duration=0.2"]
+    )
+    assert problem.overrides(np.array([600.0, 70.0])) == {
+        "controllers.pd.kd": 70.0,
+        "controllers.pd.kp": [2500.0, 600.0],
+    }
+    # kp[1]: the scenario's own 800; kd = [150, 50] differs per joint: the middle, 150.5.
+    np.testing.assert_allclose(problem.start(), [800.0, 150.5])
+    value, gradient = problem.value_and_grad()(np.array([600.0, 70.0]))
+    assert float(value) == pytest.approx(float(problem.evaluate([600.0, 70.0])[0]), rel=1e-12)
+    h = 1e-2
+    up, down = (float(problem.value_and_grad()(np.array([600.0 + d, 70.0]))[0]) for d in (h, -h))
+    np.testing.assert_allclose(gradient[0], (up - down) / (2 * h), rtol=1e-6)
+    with pytest.raises(tune.TuneError, match="2 channels"):
+        tune.problem_for("planar2-ctc", "pd", [tune.parse_param("kp[2]=1:2")], tune.Objective())
+    with pytest.raises(tune.TuneError, match="either on every channel"):
+        tune.problem_for(
+            "planar2-ctc",
+            "pd",
+            [tune.parse_param("kp=1:2"), tune.parse_param("kp[0]=1:2")],
+            tune.Objective(),
+        )
+
+
 def test_gradient_tuning_refuses_keys_it_cannot_follow():
     with pytest.raises(tune.TuneError, match="derives other values"):
         short_problem("pid", ("ki",), ((100, 1000),)).value_and_grad()

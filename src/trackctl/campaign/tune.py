@@ -54,31 +54,39 @@ class TuneError(ValueError):
 
 @dataclass(frozen=True)
 class Param:
-    """One tuned controller key and its bounds (``kp=10:2000``); a number on every channel."""
+    """One tuned controller key and its bounds: ``kp=10:2000`` sets one number on every
+    channel, ``kp[1]=10:2000`` the entry of channel 1 (from 0) only."""
 
     key: str
     low: float
     high: float
+    index: int | None = None
+
+    @property
+    def name(self) -> str:
+        return self.key if self.index is None else f"{self.key}[{self.index}]"
 
 
 def parse_param(text: str) -> Param:
-    """``"KEY=LOW:HIGH"`` as a ``Param``.
+    """``"KEY=LOW:HIGH"`` or ``"KEY[i]=LOW:HIGH"`` as a ``Param``.
 
     Raises
     ------
     TuneError
         If ``text`` is not of that form or ``LOW > HIGH``.
     """
-    match = re.fullmatch(r"\s*([A-Za-z_][\w.]*)\s*=\s*([^:]+):(.+)", text)
+    match = re.fullmatch(r"\s*([A-Za-z_]\w*)(?:\[(\d+)\])?\s*=\s*([^:]+):(.+)", text)
     try:
         if match is None:
             raise ValueError
-        low, high = float(match[2]), float(match[3])
+        low, high = float(match[3]), float(match[4])
     except ValueError:
-        raise TuneError(f"--param expects KEY=LOW:HIGH (e.g. kp=10:2000), got {text!r}") from None
+        raise TuneError(
+            f"--param expects KEY=LOW:HIGH or KEY[i]=LOW:HIGH (e.g. kp=10:2000), got {text!r}"
+        ) from None
     if not (np.isfinite(low) and np.isfinite(high) and low <= high):
         raise TuneError(f"--param {text!r}: needs finite LOW <= HIGH")
-    return Param(match[1], low, high)
+    return Param(match[1], low, high, None if match[2] is None else int(match[2]))
 
 
 STATISTIC = re.compile(r"mean|max|p(\d{1,2}(\.\d+)?)")
@@ -174,6 +182,9 @@ class Problem:
         Complete scenario tables and run seeds: one case (the scenario and its seed) or
         a campaign's cases.
     objective : Objective
+    base : dict
+        For each key tuned by channel (``kp[1]``), the built controller's values on every
+        channel; the entries not tuned keep these.
     size : int
         Runs per vmapped batch.
     """
@@ -184,6 +195,7 @@ class Problem:
     params: tuple[Param, ...]
     cases: tuple[CaseTask, ...]
     objective: Objective
+    base: dict[str, list[float]] = field(default_factory=dict)
     size: int = 64
 
     @property
@@ -196,10 +208,16 @@ class Problem:
 
     def overrides(self, theta: np.ndarray) -> dict[str, float]:
         """The dotted scenario keys of one parameter vector."""
-        return {
-            f"controllers.{self.controller}.{p.key}": float(v)
-            for p, v in zip(self.params, theta, strict=True)
-        }
+        vectors = {key: list(values) for key, values in self.base.items()}
+        out: dict[str, Any] = {}
+        for p, v in zip(self.params, theta, strict=True):
+            if p.index is None:
+                out[f"controllers.{self.controller}.{p.key}"] = float(v)
+            else:
+                vectors[p.key][p.index] = float(v)
+        for key, values in vectors.items():
+            out[f"controllers.{self.controller}.{key}"] = values
+        return out
 
     def evaluate(self, thetas: np.ndarray | None) -> np.ndarray:
         """Objective of each parameter vector (rows of ``thetas``); of the scenario as
@@ -230,7 +248,8 @@ class Problem:
         values = config.model_dump()
         out = []
         for p in self.params:
-            v = np.unique(np.asarray(values.get(p.key, np.nan), dtype=float))
+            own = self.base[p.key][p.index] if p.index is not None else values.get(p.key, np.nan)
+            v = np.unique(np.asarray(own, dtype=float))
             ok = v.size == 1 and p.low <= v[0] <= p.high
             out.append(float(v[0]) if ok else (p.low + p.high) / 2)
         return np.array(out)
@@ -264,7 +283,11 @@ class Problem:
                     f"controllers.{self.controller}.{p.key}: the built controller has no array "
                     f"field {p.key!r}, so it cannot be tuned by gradient; use --method pso"
                 )
-            target = jnp.broadcast_to(jnp.asarray(p.high, dtype=value.dtype), value.shape)
+            current = getattr(moved, p.key)
+            if p.index is None:
+                target = jnp.broadcast_to(jnp.asarray(p.high, dtype=value.dtype), value.shape)
+            else:
+                target = current.at[p.index].set(p.high)
             moved = eqx.tree_at(lambda c, k=p.key: getattr(c, k), moved, target)
         same = jax.tree_util.tree_map(
             lambda a, b: bool(np.array_equal(np.asarray(a), np.asarray(b))),
@@ -298,10 +321,12 @@ class Problem:
             def one(d, k):
                 plant, ctrl, traj, sensor, act, x0 = eqx.combine(d, static)
                 for i, p in enumerate(params):
-                    shape = getattr(ctrl, p.key).shape
-                    ctrl = eqx.tree_at(
-                        lambda c, k=p.key: getattr(c, k), ctrl, jnp.broadcast_to(theta[i], shape)
-                    )
+                    current = getattr(ctrl, p.key)
+                    if p.index is None:
+                        new = jnp.broadcast_to(theta[i], current.shape)
+                    else:
+                        new = current.at[p.index].set(theta[i])
+                    ctrl = eqx.tree_at(lambda c, k=p.key: getattr(c, k), ctrl, new)
                 diverged_at, composite, _ = loop_metrics(
                     (plant, ctrl, traj, sensor, act, x0), k, timing
                 )
@@ -370,22 +395,27 @@ def tune(
     else:
         raise TuneError(f"unknown --method {method!r}; use pso or grad")
     after = float(problem.evaluate(best)[0])
-    best_values = {p.key: float(v) for p, v in zip(problem.params, best, strict=True)}
+    best_values = {p.name: float(v) for p, v in zip(problem.params, best, strict=True)}
     return TuneResult(
         scenario=problem.scenario_name,
         controller=problem.controller,
         method=method,
         objective=str(problem.objective),
         best=best_values,
-        start={p.key: float(v) for p, v in zip(problem.params, start, strict=True)},
+        start={p.name: float(v) for p, v in zip(problem.params, start, strict=True)},
         objective_before=before,
         objective_after=after,
         history=[float(h) for h in history],
         evaluations=evaluations,
         cases=len(problem.cases),
         wall_time=time.perf_counter() - start_time,
-        overrides={"controllers": {problem.controller: best_values}},
+        overrides={"controllers": {problem.controller: _nested(problem.overrides(best))}},
     )
+
+
+def _nested(overrides: dict[str, Any]) -> dict[str, Any]:
+    """``{"controllers.pd.kp": v}`` as ``{"kp": v}`` (the keys of one controller's table)."""
+    return {key.rsplit(".", 1)[1]: value for key, value in overrides.items()}
 
 
 def override_table(result: TuneResult) -> str:
@@ -431,6 +461,25 @@ def problem_for(
         )
     if not params:
         raise TuneError("give at least one --param KEY=LOW:HIGH")
+    names = [p.name for p in params]
+    if len(set(names)) != len(names):
+        raise TuneError(f"each --param once; got {names}")
+    by_channel = {p.key for p in params if p.index is not None}
+    if by_channel & {p.key for p in params if p.index is None}:
+        raise TuneError("a key is tuned either on every channel (kp) or by channel (kp[0])")
+    base: dict[str, list[float]] = {}
+    if by_channel:
+        built = build(scenario).controllers[controller]
+        for key in sorted(by_channel):
+            values = getattr(built, key, None)
+            if not eqx.is_array(values):
+                raise TuneError(f"controllers.{controller}.{key}: not a per-channel value")
+            base[key] = [float(v) for v in np.atleast_1d(np.asarray(values))]
+        for p in params:
+            if p.index is not None and p.index >= len(base[p.key]):
+                raise TuneError(
+                    f"--param {p.name}: {p.key} has {len(base[p.key])} channels (from 0)"
+                )
     if campaign_path is None:
         cases = (CaseTask(0, raw, scenario.seed),)
         source = scenario.source
@@ -447,4 +496,5 @@ def problem_for(
         params=tuple(params),
         cases=cases,
         objective=objective,
+        base=base,
     )
