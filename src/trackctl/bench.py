@@ -406,18 +406,19 @@ def measure(quick: bool = False) -> dict[str, Any]:
         "serial6_ctc_256": None,
     }
     latency = step_latency(500 if quick else 3000)
-    campaign = campaign_rate(50, 2.0) if quick else campaign_rate(1000)
-    numpy_batch, _ = numpy_batch_ctc_rate(
-        demo, float(demo.plant.payload) * np.linspace(0.5, 1.5, 1000), 200 if quick else 1000
-    )
     start = time.perf_counter()
     numpy_ctc_loop(demo)
+    numpy_single = n_steps(demo) / (time.perf_counter() - start)
     try:
         python_control = python_control_pd_rate(demo)
     except ImportError:  # the peer tools are the optional `bench` extra
         python_control = None
+    numpy_batch, _ = numpy_batch_ctc_rate(
+        demo, float(demo.plant.payload) * np.linspace(0.5, 1.5, 1000), 200 if quick else 1000
+    )
+    campaign = campaign_rate(50, 2.0) if quick else campaign_rate(1000)
     anchors = {
-        "numpy_planar2_ctc_steps_per_s": n_steps(demo) / (time.perf_counter() - start),
+        "numpy_planar2_ctc_steps_per_s": numpy_single,
         "python_control_planar2_pd_steps_per_s": python_control,
         "pinocchio_serial6_ctc_steps_per_s": None,
         "mujoco_serial6_steps_per_s": None,
