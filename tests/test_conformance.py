@@ -5,6 +5,10 @@ from pydantic import ValidationError
 
 from trackctl import registry
 from trackctl.core.check import check_actuator, check_controller, check_plant, check_sensor
+from trackctl.errors import FieldError
+
+MODEL_BASED_RIGID = {"ctc", "pd_gravity"}
+"""Controllers that invert a rigid, fully actuated model: refused on a flexible link."""
 
 
 def built(kind, name, *args):
@@ -25,6 +29,11 @@ def test_plants(name):
 @pytest.mark.parametrize("plant_name", registry.names("plant"))
 def test_controllers(name, plant_name):
     plant = built("plant", plant_name)
+    underactuated = getattr(plant, "n_dof", plant.n_tracked) > plant.n_input
+    if underactuated and name in MODEL_BASED_RIGID:
+        with pytest.raises(FieldError, match="fully actuated rigid model"):
+            built("controller", name, plant, 1e-3)
+        return
     check_controller(built("controller", name, plant, 1e-3), plant)
 
 

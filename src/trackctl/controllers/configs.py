@@ -24,6 +24,23 @@ def _joints(model: Any) -> int:
     return int(model.n_tracked)
 
 
+def _rigid_model(model: Any, kind: str) -> None:
+    """Model-based joint controllers need a fully actuated rigid model (``n_dof == n_input``).
+
+    Raises
+    ------
+    FieldError
+        On ``kind`` for a model with more coordinates than inputs (a flexible link).
+    """
+    n_dof = int(getattr(model, "n_dof", model.n_tracked))
+    if n_dof != model.n_input:
+        raise FieldError(
+            "kind",
+            f"{kind} needs a fully actuated rigid model; this one has {n_dof} coordinates "
+            f"and {model.n_input} inputs",
+        )
+
+
 @register("controller", "pd")
 class PDConfig(ComponentConfig):
     """``PD``: ``kp`` (N·m/rad), ``kd`` (N·m·s/rad)."""
@@ -52,6 +69,7 @@ class PDGravityConfig(ComponentConfig):
     example = {"kp": [400.0, 200.0], "kd": [40.0, 20.0]}
 
     def build(self, model: Any, sample_time: float) -> PDGravity:
+        _rigid_model(model, "pd_gravity")
         n = _joints(model)
         return PDGravity(
             model=model,
@@ -110,6 +128,7 @@ class CTCConfig(ComponentConfig):
     example = {"kp": 100.0, "kv": 20.0, "ki": 0.0}
 
     def build(self, model: Any, sample_time: float) -> ComputedTorque:
+        _rigid_model(model, "ctc")
         n = _joints(model)
         return ComputedTorque(
             model=model,

@@ -55,7 +55,8 @@ def check_plant(plant: Any) -> None:
     ``output`` returns ``(n_output,)``; ``initial_state`` returns ``(n_state,)``;
     ``signal_names`` has one name per channel. A plant with ``mass_matrix`` must give a
     symmetric positive definite matrix, and ``inverse_dynamics`` must invert
-    ``forward_dynamics`` (rtol 1e-9).
+    ``forward_dynamics`` (rtol 1e-9), both over the ``n_dof`` generalised coordinates
+    (``n_tracked`` when the plant does not say).
     """
     name = type(plant).__name__
     for attr in ("n_state", "n_input", "n_output", "n_tracked"):
@@ -98,6 +99,7 @@ def check_plant(plant: Any) -> None:
         jnp.shape(x0) == (plant.n_state,), f"{name}.initial_state must return ({plant.n_state},)"
     )
     if hasattr(plant, "mass_matrix"):
+        n = getattr(plant, "n_dof", n)  # generalised coordinates; more than tracked if flexible
         for x in states:
             q, qd = x[:n], x[n : 2 * n]
             m = np.asarray(plant.mass_matrix(q))
@@ -108,7 +110,7 @@ def check_plant(plant: Any) -> None:
                 bool(np.all(np.linalg.eigvalsh(m) > 0)),
                 f"{name}.mass_matrix is not positive definite",
             )
-            tau = jnp.asarray(rng.uniform(-1.0, 1.0, plant.n_input))
+            tau = jnp.asarray(rng.uniform(-1.0, 1.0, n))
             qdd = plant.forward_dynamics(q, qd, tau)
             _require(
                 _close(plant.inverse_dynamics(q, qd, qdd), tau, rtol=1e-9, atol=1e-9),

@@ -7,6 +7,8 @@ from typing import Annotated, Literal
 
 from annotated_types import Ge, Gt, Len
 
+from trackctl.errors import FieldError
+from trackctl.plants.flexible_rp import FlexibleRP
 from trackctl.plants.planar2 import Planar2
 from trackctl.registry import ComponentConfig, register
 from trackctl.scenarios.units import Acceleration, Angle, Dampings, Inertia, Length, Mass
@@ -34,3 +36,33 @@ class Planar2Config(ComponentConfig):
 
     def build(self) -> Planar2:
         return Planar2(**self.model_dump(exclude={"kind"}))
+
+
+@register("plant", "flexible_rp")
+class FlexibleRPConfig(ComponentConfig):
+    """Scenario table of the flexible rotating–prismatic link (SI; defaults: 000 Table 1).
+
+    ``density`` kg/m³, ``area`` m², ``second_moment`` m⁴, ``youngs_modulus`` N/m².
+    """
+
+    kind: Literal["flexible_rp"] = "flexible_rp"
+    density: Annotated[float, Gt(0)] = 2729.5
+    area: Annotated[float, Gt(0)] = 0.001471
+    second_moment: Annotated[float, Gt(0)] = 1.14197e-8
+    youngs_modulus: Annotated[float, Gt(0)] = 6.626e10
+    hub_inertia: Annotated[Inertia, Gt(0)] = 0.5
+    payload: Annotated[Mass, Ge(0)] = 0.2
+    length: Annotated[Length, Gt(0)] = 1.0
+    beam_length: Annotated[Length, Gt(0)] = 2.0
+    gravity: Acceleration = 9.81
+
+    example = {"payload": 0.2}
+
+    def build(self) -> FlexibleRP:
+        if self.beam_length <= self.length:
+            raise FieldError(
+                "beam_length",
+                f"must exceed the exposed length ({self.length} m): the rest "
+                "of the beam lies behind the hub",
+            )
+        return FlexibleRP(**self.model_dump(exclude={"kind"}))
