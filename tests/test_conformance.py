@@ -10,6 +10,9 @@ from trackctl.errors import FieldError
 MODEL_BASED_RIGID = {"ctc", "pd_gravity"}
 """Controllers that invert a rigid, fully actuated model: refused on a flexible link."""
 
+FLEXIBLE_ONLY = {"predictive_lag", "shuai"}
+"""Controllers of a flexible link's pseudo coordinates: refused on a rigid arm."""
+
 
 def built(kind, name, *args):
     cls = registry.lookup(kind, name)
@@ -32,6 +35,10 @@ def test_controllers(name, plant_name):
     underactuated = getattr(plant, "n_dof", plant.n_tracked) > plant.n_input
     if underactuated and name in MODEL_BASED_RIGID:
         with pytest.raises(FieldError, match="fully actuated rigid model"):
+            built("controller", name, plant, 1e-3)
+        return
+    if not underactuated and name in FLEXIBLE_ONLY:
+        with pytest.raises(FieldError, match="flexible-link model"):
             built("controller", name, plant, 1e-3)
         return
     check_controller(built("controller", name, plant, 1e-3), plant)

@@ -106,8 +106,24 @@ def error_metrics(
     )
 
 
-def run_metrics(trace: Trace, final_window: float) -> Metrics | None:
-    """Indices of one run, or ``None`` if the run diverged."""
+def with_channels(
+    composite: dict[str, float],
+    per_channel: dict[str, dict[str, list[float]]],
+    channels: dict[str, tuple[str, int]],
+) -> dict[str, float]:
+    """``composite`` plus each named channel index (``{"max_error_angle_rad": ("max", 0)}``)."""
+    return {
+        **composite,
+        **{name: per_channel["error"][key][i] for name, (key, i) in channels.items()},
+    }
+
+
+def run_metrics(
+    trace: Trace, final_window: float, channels: dict[str, tuple[str, int]] | None = None
+) -> Metrics | None:
+    """Indices of one run (with the scenario's named channel indices), or ``None`` if the
+    run diverged."""
     if trace.status != "ok":
         return None
-    return error_metrics(trace.time, trace.error, trace.command, final_window)
+    m = error_metrics(trace.time, trace.error, trace.command, final_window)
+    return Metrics(with_channels(m.composite, m.per_channel, channels or {}), m.per_channel)

@@ -26,7 +26,7 @@ from trackctl.core import metric_sums
 from trackctl.core.integrators import steps_per_period, whole_periods
 from trackctl.core.simulate import closed_loop
 from trackctl.errors import ScenarioError
-from trackctl.metrics import METRIC_KEYS
+from trackctl.metrics import METRIC_KEYS, with_channels
 from trackctl.scenarios.build import build
 from trackctl.scenarios.load import validate
 
@@ -206,10 +206,16 @@ def evaluate(task: BatchTask) -> list[RunOutcome]:
                 task.size,
             )
             for m, (diverged_at, composite, per_channel, i) in zip(members, results, strict=True):
-                case, _, parts, _ = built[m]
-                outcomes.append(
-                    _outcome(case, controller, parts.plant, diverged_at, composite, per_channel, i)
+                case, scenario, parts, _ = built[m]
+                outcome = _outcome(
+                    case, controller, parts.plant, diverged_at, composite, per_channel, i
                 )
+                if outcome.status == "ok" and scenario.metrics.channels:
+                    named = with_channels({}, outcome.per_channel, scenario.metrics.channels)
+                    outcome = RunOutcome(
+                        **{**outcome.__dict__, "metrics": {**outcome.metrics, **named}}
+                    )
+                outcomes.append(outcome)
     wall = (time.perf_counter() - start) / max(len(outcomes), 1)
     return [_with_wall_time(o, wall) for o in outcomes]
 

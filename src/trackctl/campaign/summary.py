@@ -61,7 +61,8 @@ def summarize(store: Store, campaign: str, controllers: tuple[str, ...]) -> dict
                 "runs": runs,
                 "failure_rate": rate,
                 "metrics": {
-                    key: per_key.get(key, dict.fromkeys(STATISTICS)) for key in METRIC_KEYS
+                    key: per_key.get(key, dict.fromkeys(STATISTICS))
+                    for key in [*METRIC_KEYS, *sorted(k for k in per_key if k not in METRIC_KEYS)]
                 },
             }
         )

@@ -6,13 +6,15 @@ Gains are a number (the same on every joint) or a list with one value per joint.
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
+from annotated_types import Ge, Le
 
 from trackctl.controllers.ctc import ComputedTorque
 from trackctl.controllers.pd import PD, PDGravity
 from trackctl.controllers.pid import PID
+from trackctl.controllers.predictive_lag import PredictiveLag
 from trackctl.core.vectors import per_channel
 from trackctl.errors import FieldError
 from trackctl.registry import ComponentConfig, register
@@ -137,3 +139,68 @@ class CTCConfig(ComponentConfig):
             ki=per_channel("ki", self.ki, n, "joint"),
             sample_time=sample_time,
         )
+
+
+def _flexible_model(model: Any, kind: str) -> None:
+    if not all(hasattr(model, a) for a in ("tracked_map", "coordinates", "bias")):
+        raise FieldError(
+            "kind",
+            f"{kind} needs a flexible-link model (flexible_rp); this one has no "
+            "pseudo-coordinate map",
+        )
+
+
+@register("controller", "predictive_lag")
+class PredictiveLagConfig(ComponentConfig):
+    """000's predictive end-point controller: ``horizon`` H_p (5), ``weights`` diag P (1 per
+    tracked output), ``history`` past commands kept for lag compensation (periods),
+    ``tip_weight`` ρ of the controlled output (1: 000's pseudo angle)."""
+
+    kind: Literal["predictive_lag"] = "predictive_lag"
+    horizon: Annotated[int, Ge(1)] = 5
+    weights: Gains = 1.0
+    history: Annotated[int, Ge(1)] = 256
+    tip_weight: Annotated[float, Ge(0), Le(1)] = 1.0
+
+    example = {"horizon": 5}
+
+    def build(self, model: Any, sample_time: float) -> PredictiveLag:
+        _flexible_model(model, "predictive_lag")
+        return PredictiveLag(
+            model=model,
+            sample_time=sample_time,
+            weights=_positive_weights(self.weights, model),
+            horizon=self.horizon,
+            history=self.history,
+            compensate_lag=True,
+            tip_weight=self.tip_weight,
+        )
+
+
+@register("controller", "shuai")
+class ShuaiConfig(ComponentConfig):
+    """Shuai et al. (2010) as 000 describes it: the one-step predictive law, fed back from
+    the measurement as if it were current. ``weights`` as in ``predictive_lag``."""
+
+    kind: Literal["shuai"] = "shuai"
+    weights: Gains = 1.0
+    tip_weight: Annotated[float, Ge(0), Le(1)] = 1.0
+
+    def build(self, model: Any, sample_time: float) -> PredictiveLag:
+        _flexible_model(model, "shuai")
+        return PredictiveLag(
+            model=model,
+            sample_time=sample_time,
+            weights=_positive_weights(self.weights, model),
+            horizon=1,
+            history=1,
+            compensate_lag=False,
+            tip_weight=self.tip_weight,
+        )
+
+
+def _positive_weights(weights: Gains, model: Any) -> np.ndarray:
+    w = per_channel("weights", weights, _joints(model), "tracked output")
+    if np.any(w <= 0):
+        raise FieldError("weights", "must be positive")
+    return w

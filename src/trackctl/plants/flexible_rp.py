@@ -223,6 +223,21 @@ class FlexibleRP(eqx.Module):
         """``α = θ + w(1) / (l + u)`` (rad), 000 eq. 11."""
         return q[0] + self.tip_deflection(q) / (self.length + q[1])
 
+    def tracked(self, q: jax.Array, tip_weight: float | jax.Array = 1.0) -> jax.Array:
+        """``[α_ρ, u]`` with ``α_ρ = θ + ρ w(1) / (l + u)``; ρ = ``tip_weight`` = 1 is the
+        tracked output ``[α, u]`` (ρ < 1: a redefined output, Wang & Vidyasagar 1990)."""
+        return jnp.stack([q[0] + tip_weight * self.tip_deflection(q) / (self.length + q[1]), q[1]])
+
+    def tracked_map(self, tip_weight: float | jax.Array = 1.0) -> jax.Array:
+        """``C`` with ``[α_ρ, u] ≈ C q`` at the initial length ``l`` (000 eqs. 12–13), 2×4."""
+        gamma = tip_weight * jnp.asarray(_PHI_TIP) / self.length
+        return jnp.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]]).at[0, 2:].set(gamma)
+
+    def coordinates(self, y: jax.Array) -> tuple[jax.Array, jax.Array]:
+        """``(q, q̇)`` from an output vector ``y`` (as measured)."""
+        pick = jnp.array([2, 1, 3, 4])
+        return y[pick], y[pick + 5]
+
     def output(self, x: jax.Array) -> jax.Array:
         q, qd = x[:4], x[4:]
         alpha, alpha_dot = jax.jvp(self.pseudo_angle, (q,), (qd,))

@@ -35,6 +35,11 @@ def model_error(scenario) -> list[tuple[str, str, str]]:
     return [(k, _fmt(true.get(k)), _fmt(nominal[k])) for k in nominal if true.get(k) != nominal[k]]
 
 
+def _keys(scenario) -> tuple[str, ...]:
+    """The composite indices, then the scenario's named channel indices."""
+    return (*METRIC_KEYS, *scenario.metrics.channels)
+
+
 def _study_view(study) -> dict[str, Any]:
     s = study.scenario
     view: dict[str, Any] = {
@@ -50,7 +55,7 @@ def _study_view(study) -> dict[str, Any]:
         r = measured.get(name)
         published = s.published.values.get(name, {})
         cells = []
-        for key in METRIC_KEYS:
+        for key in _keys(s):
             value = None if r is None or r.metrics is None else r.metrics.composite[key]
             cells.append(
                 {
@@ -86,7 +91,7 @@ def _study_view(study) -> dict[str, Any]:
         controllers=[(name, cfg.kind, _params(cfg)) for name, cfg in s.controllers.items()],
         assumptions=s.assumptions,
         figures=[(p.stem, base64.b64encode(p.read_bytes()).decode("ascii")) for p in study.figures],
-        metric_keys=METRIC_KEYS,
+        metric_keys=_keys(s),
         rows=rows,
         source=s.published.source,
         verdicts=study.verdicts,

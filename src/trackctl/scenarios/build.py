@@ -61,6 +61,13 @@ def build(scenario: Scenario) -> Components:
             f"has {trajectory.n} channels but the plant ({scenario.plant.kind}) tracks "
             f"{plant.n_tracked}",
         )
+    for name, (_, channel) in scenario.metrics.channels.items():
+        if channel >= plant.n_tracked:
+            raise ScenarioError(
+                scenario.source,
+                f"metrics.channels.{name}",
+                f"channel {channel} does not exist: the plant tracks {plant.n_tracked} (from 0)",
+            )
     if nominal.n_tracked != plant.n_tracked or nominal.n_input != plant.n_input:
         raise ScenarioError(
             scenario.source, "nominal", "the nominal model must have the true plant's channels"
@@ -153,7 +160,7 @@ def run_controller(scenario: Scenario, parts: Components, name: str, seed: int) 
     return ControllerRun(
         name=name,
         trace=trace,
-        metrics=run_metrics(trace, scenario.metrics.final_window),
+        metrics=run_metrics(trace, scenario.metrics.final_window, scenario.metrics.channels),
         wall_time=time.perf_counter() - start,
     )
 

@@ -28,7 +28,7 @@ A scenario file (TOML) has these top-level keys::
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from annotated_types import Ge, Gt, Le, MinLen
 from pydantic import BaseModel, ConfigDict, Field
@@ -50,10 +50,19 @@ class Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
+ChannelIndex = Literal["rms", "max", "mean", "std", "final_max"]
+
+
 class MetricsConfig(Strict):
-    """``final_window``: length of the final window of ``final_max`` (s); 2 s as Xu & Yao."""
+    """``final_window``: length of the final window of ``final_max`` (s); 2 s as Xu & Yao.
+
+    ``channels`` names one tracked channel's index, as a paper's table does:
+    ``max_error_angle_rad = ["max", 0]`` reports the max error of channel 0 under that key,
+    beside the composite indices.
+    """
 
     final_window: PositiveTime = 2.0
+    channels: dict[str, tuple[ChannelIndex, Annotated[int, Ge(0)]]] = Field(default_factory=dict)
 
 
 class ScenarioFile(Strict):
