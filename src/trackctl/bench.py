@@ -38,6 +38,7 @@ from trackctl.core.integrators import whole_periods
 from trackctl.core.realtime import compiled_step
 from trackctl.core.simulate import _closed_loop_jit, closed_loop
 from trackctl.core.types import Measurement, Reference
+from trackctl.errors import FieldError
 from trackctl.scenarios import build, load_named
 
 CACHE_DIR = Path(".cache") / "trackctl-bench-jax"
@@ -47,7 +48,7 @@ TARGETS = {
     "planar2 single run, steps/s": 1e7,
     "planar2 single run vs numpy loop": 100.0,
     "planar2 batch, arm-steps/s": 2e7,
-    "controller step latency median, µs (max over controllers)": 20.0,
+    "controller step latency median on planar2, µs (max over its controllers)": 20.0,
     "planar2 campaign, 1000 draws × 3 controllers, wall s": 60.0,
 }
 """Issues 8 and 9's targets on the 2-core machine (latency and wall time: upper bounds)."""
@@ -326,21 +327,38 @@ def batch_rate(
     return {**_stats(rates), "arms": n_arms, "chunk": chunk}
 
 
+def _example(kind: str, name: str, *args):
+    cls = registry.lookup(kind, name)
+    return cls.model_validate({"kind": name, **cls.example}).build(*args)
+
+
+def _latency_case(name: str):
+    """The controller ``name`` built on the first registered example plant it accepts
+    (planar2 for the rigid-arm laws, flexible_rp for 000's), with a measurement and a
+    reference a little off the plant's start."""
+    for plant_name in registry.names("plant"):
+        plant = _example("plant", plant_name)
+        try:
+            ctrl = _example("controller", name, plant, 1e-3)
+        except FieldError:
+            continue
+        n = plant.n_tracked
+        ref = Reference(pos=jnp.full(n, 0.1), vel=jnp.full(n, -0.2), acc=jnp.full(n, 0.3))
+        y = plant.output(plant.initial_state(Reference(jnp.zeros(n), jnp.zeros(n), jnp.zeros(n))))
+        return plant_name, ctrl, Measurement.exact(y + 0.01), ref
+    raise ValueError(f"no registered plant accepts controller {name!r}")
+
+
 def step_latency(calls: int) -> dict[str, dict[str, float]]:
     """Median and p99 (µs) of one jitted controller ``step`` from Python, per controller.
 
-    Every registered controller is built from its config's example on the planar2 example
-    plant and compiled with ``compiled_step`` (the hardware-loop entry point); each call is
-    timed with ``block_until_ready``.
+    Every registered controller is built from its config's example on the first example
+    plant it accepts and compiled with ``compiled_step`` (the hardware-loop entry point);
+    each call is timed with ``block_until_ready``.
     """
-    plant_cls = registry.lookup("plant", "planar2")
-    plant = plant_cls.model_validate(plant_cls.example).build()
-    ref = Reference(pos=jnp.full(2, 0.1), vel=jnp.full(2, -0.2), acc=jnp.full(2, 0.3))
-    obs = Measurement.exact(jnp.array([0.05, 0.08, -0.1, 0.2]))
     out = {}
     for name in registry.names("controller"):
-        cls = registry.lookup("controller", name)
-        ctrl = cls.model_validate({"kind": name, **cls.example}).build(plant, 1e-3)
+        plant_name, ctrl, obs, ref = _latency_case(name)
         step = compiled_step(ctrl)
         state = ctrl.init(jax.random.key(0))
         jax.block_until_ready(step(state, obs, ref))
@@ -350,7 +368,11 @@ def step_latency(calls: int) -> dict[str, dict[str, float]]:
             state, u = step(state, obs, ref)
             jax.block_until_ready(u)
             times.append((time.perf_counter_ns() - start) / 1e3)
-        out[name] = {"median": float(np.median(times)), "p99": float(np.percentile(times, 99))}
+        out[name] = {
+            "median": float(np.median(times)),
+            "p99": float(np.percentile(times, 99)),
+            "plant": plant_name,
+        }
     return out
 
 
@@ -438,8 +460,8 @@ def measure(quick: bool = False) -> dict[str, Any]:
         "planar2 single run, steps/s": single["planar2_ctc"]["median"],
         "planar2 single run vs numpy loop": ratios["planar2_ctc_vs_numpy"],
         "planar2 batch, arm-steps/s": batch["planar2_ctc"]["median"],
-        "controller step latency median, µs (max over controllers)": max(
-            v["median"] for v in latency.values()
+        "controller step latency median on planar2, µs (max over its controllers)": max(
+            v["median"] for v in latency.values() if v["plant"] == "planar2"
         ),
         "planar2 campaign, 1000 draws × 3 controllers, wall s": campaign["wall_s"],
     }

@@ -212,7 +212,10 @@ def bench(
             )
     for name, v in r["step_latency_us"].items():
         table.add_row(
-            f"{name} step from Python, µs", f"{v['median']:.3g}", "", f"p99 {v['p99']:.3g}"
+            f"{name} step from Python ({v['plant']}), µs",
+            f"{v['median']:.3g}",
+            "",
+            f"p99 {v['p99']:.3g}",
         )
     for name, v in r["compile_s"].items():
         table.add_row(f"{name} compile cold / warm, s", f"{v['cold']:.2f}", "", f"{v['warm']:.2f}")
