@@ -130,6 +130,20 @@ def _ctc_and_reference(scenario, controller: str) -> tuple[np.ndarray, ...]:
     )
 
 
+def _one_minus_cos(a, w, off, t):
+    """Position, velocity and acceleration of ``off + a (1 − cos ω t)``."""
+    return off + a * (1 - np.cos(w * t)), a * w * np.sin(w * t), a * w**2 * np.cos(w * t)
+
+
+def _rk4(f, x, u, h):
+    """One classical RK4 step of ``ẋ = f(x, u)`` with ``u`` held."""
+    k1 = f(x, u)
+    k2 = f(x + h / 2 * k1, u)
+    k3 = f(x + h / 2 * k2, u)
+    k4 = f(x + h * k3, u)
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
 def numpy_ctc_loop(scenario, controller: str = "ctc") -> np.ndarray:
     """The planar2 computed-torque loop as a numpy Python loop; returns the states (N, 4).
 
@@ -150,22 +164,13 @@ def numpy_ctc_loop(scenario, controller: str = "ctc") -> np.ndarray:
     integral = np.zeros(2)
     states = np.empty((n, 4))
     for k in range(n):
-        t = k * ts
-        pos, vel, acc = (
-            off + a * (1 - np.cos(w * t)),
-            a * w * np.sin(w * t),
-            a * w**2 * np.cos(w * t),
-        )
+        pos, vel, acc = _one_minus_cos(a, w, off, k * ts)
         states[k] = x
         e, ed = pos - x[:2], vel - x[2:]
         m, bias = model(x[:2], x[2:])
         u = m @ (acc + kv * ed + kp * e + ki * integral) + bias
         integral = integral + ts * e
-        k1 = f(x, u)
-        k2 = f(x + ts / 2 * k1, u)
-        k3 = f(x + ts / 2 * k2, u)
-        k4 = f(x + ts * k3, u)
-        x = x + ts / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        x = _rk4(f, x, u, ts)
     return states
 
 
@@ -185,21 +190,12 @@ def numpy_batch_ctc_rate(scenario, payloads: np.ndarray, n: int, controller: str
     integral = np.zeros((payloads.size, 2))
     start = time.perf_counter()
     for k in range(n):
-        t = k * ts
-        pos, vel, acc = (
-            off + a * (1 - np.cos(w * t)),
-            a * w * np.sin(w * t),
-            a * w**2 * np.cos(w * t),
-        )
+        pos, vel, acc = _one_minus_cos(a, w, off, k * ts)
         e, ed = pos - x[:, :2], vel - x[:, 2:]
         m, bias = model(x[:, :2], x[:, 2:])
         u = (m * (acc + kv * ed + kp * e + ki * integral)[:, None, :]).sum(-1) + bias
         integral = integral + ts * e
-        k1 = f(x, u)
-        k2 = f(x + ts / 2 * k1, u)
-        k3 = f(x + ts / 2 * k2, u)
-        k4 = f(x + ts * k3, u)
-        x = x + ts / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        x = _rk4(f, x, u, ts)
     return payloads.size * n / (time.perf_counter() - start), x
 
 

@@ -165,16 +165,7 @@ class PredictiveLagConfig(ComponentConfig):
     example = {"horizon": 5}
 
     def build(self, model: Any, sample_time: float) -> PredictiveLag:
-        _flexible_model(model, "predictive_lag")
-        return PredictiveLag(
-            model=model,
-            sample_time=sample_time,
-            weights=_positive_weights(self.weights, model),
-            horizon=self.horizon,
-            history=self.history,
-            compensate_lag=True,
-            tip_weight=self.tip_weight,
-        )
+        return _predictive(self, model, sample_time, self.horizon, self.history, True)
 
 
 @register("controller", "shuai")
@@ -187,20 +178,21 @@ class ShuaiConfig(ComponentConfig):
     tip_weight: Annotated[float, Ge(0), Le(1)] = 1.0
 
     def build(self, model: Any, sample_time: float) -> PredictiveLag:
-        _flexible_model(model, "shuai")
-        return PredictiveLag(
-            model=model,
-            sample_time=sample_time,
-            weights=_positive_weights(self.weights, model),
-            horizon=1,
-            history=1,
-            compensate_lag=False,
-            tip_weight=self.tip_weight,
-        )
+        return _predictive(self, model, sample_time, horizon=1, history=1, compensate=False)
 
 
-def _positive_weights(weights: Gains, model: Any) -> np.ndarray:
-    w = per_channel("weights", weights, _joints(model), "tracked output")
-    if np.any(w <= 0):
+def _predictive(config, model: Any, sample_time: float, horizon, history, compensate):
+    """A ``PredictiveLag`` from a ``predictive_lag`` or ``shuai`` table."""
+    _flexible_model(model, config.kind)
+    weights = per_channel("weights", config.weights, _joints(model), "tracked output")
+    if np.any(weights <= 0):
         raise FieldError("weights", "must be positive")
-    return w
+    return PredictiveLag(
+        model=model,
+        sample_time=sample_time,
+        weights=weights,
+        horizon=horizon,
+        history=history,
+        compensate_lag=compensate,
+        tip_weight=config.tip_weight,
+    )
