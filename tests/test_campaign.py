@@ -244,3 +244,33 @@ def test_local_and_ray_executors_give_identical_metrics(tmp_path):
     local = run_metrics_by_id(tmp_path / "local" / runner.DATABASE)
     ray_ = run_metrics_by_id(tmp_path / "ray" / runner.DATABASE)
     assert local == ray_ and len(local) == 36
+
+
+def test_campaign_on_a_paper_scenario_with_named_metrics_and_a_failing_controller(tmp_path):
+    """flexible-lag (000): its named channel indices are summarised for every controller,
+    also for one whose runs all diverge (statistics None), and the page renders."""
+    text = """
+[campaign]
+name = "flex"
+scenario = "flexible-lag"
+controllers = ["predictive_lag_redefined", "shuai_redefined"]
+draws = 2
+
+[set]
+duration = "0.2 s"
+
+[draw."plant.payload"]
+uniform = [0.5, 1.5]
+relative = true
+"""
+    campaign = spec.load(write_spec(tmp_path, text))
+    summary = runner.run(campaign, tmp_path / "out")
+    ok, failing = summary["controllers"]
+    assert ok["failure_rate"] == 0.0 and failing["failure_rate"] == 1.0
+    assert ok["metrics"]["max_error_angle_rad"]["max"] > 0
+    assert failing["metrics"]["max_error_angle_rad"]["max"] is None
+    assert list(ok["metrics"]) == list(failing["metrics"])
+    with store.open(tmp_path / "out" / runner.DATABASE) as s:
+        from trackctl.report.campaign import render
+
+        assert "max_error_angle_rad" in render(s, campaign, summary, 1.0)

@@ -40,7 +40,9 @@ def summarize(store: Store, campaign: str, controllers: tuple[str, ...]) -> dict
     -------
     dict
         ``{"campaign", "runs", "controllers": [{"name", "runs", "failure_rate",
-        "metrics": {key: {statistic: value}}}]}``; a statistic with no ``ok`` run is None.
+        "metrics": {key: {statistic: value}}}]}``: the composite indices, then any named
+        channel index of the scenario, the same keys for every controller; a statistic with
+        no ``ok`` run is None.
     """
     con = store.connection
     counts = {
@@ -51,6 +53,8 @@ def summarize(store: Store, campaign: str, controllers: tuple[str, ...]) -> dict
         stats.setdefault(name, {})[key] = {
             s: None if v is None else float(v) for s, v in zip(STATISTICS, values, strict=True)
         }
+    named = sorted({k for per_key in stats.values() for k in per_key} - set(METRIC_KEYS))
+    keys = [*METRIC_KEYS, *named]
     entries = []
     for name in controllers:
         runs, rate = counts.get(name, (0, 0.0))
@@ -60,10 +64,7 @@ def summarize(store: Store, campaign: str, controllers: tuple[str, ...]) -> dict
                 "name": name,
                 "runs": runs,
                 "failure_rate": rate,
-                "metrics": {
-                    key: per_key.get(key, dict.fromkeys(STATISTICS))
-                    for key in [*METRIC_KEYS, *sorted(k for k in per_key if k not in METRIC_KEYS)]
-                },
+                "metrics": {key: per_key.get(key, dict.fromkeys(STATISTICS)) for key in keys},
             }
         )
     return {"campaign": campaign, "runs": sum(e["runs"] for e in entries), "controllers": entries}
