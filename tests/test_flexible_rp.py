@@ -146,3 +146,17 @@ def test_initial_state_starts_at_rest_on_the_reference():
     np.testing.assert_allclose(PLANT.output(x)[:2], [0.1, 0.02], atol=1e-12)
     # The modal coordinates sit in gravity's static deflection: no elastic force remains.
     np.testing.assert_allclose(PLANT.bias(x[:4], x[4:])[2:], 0.0, atol=1e-9)
+
+
+def test_structural_damping_only_dissipates():
+    """With ζ = 0.02 and no input or gravity, the energy never rises (to RK4's 1e-9) and the
+    vibration loses energy; ζ = 0 is the conservative model above."""
+    plant = FlexibleRP(gravity=0.0, damping_ratio=0.02)
+    x = jnp.array([0.2, 0.1, 0.004, -0.001, 0.5, -0.1, 0.05, 0.2])
+    step = jax.jit(lambda x_: rk4_step(plant, 0.0, x_, jnp.zeros(2), 1e-4))
+    energies = [float(plant.energy(x))]
+    for _ in range(20):
+        x = jax.lax.fori_loop(0, 100, lambda _, x_: step(x_), x)
+        energies.append(float(plant.energy(x)))
+    assert np.all(np.diff(energies) <= 1e-9 * energies[0])
+    assert energies[-1] < 0.99 * energies[0]

@@ -42,7 +42,8 @@ class Planar2Config(ComponentConfig):
 class FlexibleRPConfig(ComponentConfig):
     """Scenario table of the flexible rotating–prismatic link (SI; defaults: 000 Table 1).
 
-    ``density`` kg/m³, ``area`` m², ``second_moment`` m⁴, ``youngs_modulus`` N/m².
+    ``density`` kg/m³, ``area`` m², ``second_moment`` m⁴, ``youngs_modulus`` N/m²,
+    ``damping_ratio`` ζ of each mode (not in 000: 0).
     """
 
     kind: Literal["flexible_rp"] = "flexible_rp"
@@ -55,6 +56,7 @@ class FlexibleRPConfig(ComponentConfig):
     length: Annotated[Length, Gt(0)] = 1.0
     beam_length: Annotated[Length, Gt(0)] = 2.0
     gravity: Acceleration = 9.81
+    damping_ratio: Annotated[float, Ge(0)] = 0.0
 
     example = {"payload": 0.2}
 

@@ -41,7 +41,7 @@ plane). The equations of motion are ``M(q) q̈ + h(q, q̇) + ∂V/∂q = B [T, F
 Coriolis and centripetal terms ``h = Ṁ q̇ − ½ ∂(q̇ᵀ M q̇)/∂q`` taken by automatic
 differentiation of ``M`` and ``B = [e_θ, e_u]``. Not modelled (as in 000): axial stretching,
 foreshortening and centrifugal stiffening of the beam, rotary inertia of its sections and of
-the payload, structural damping, friction in the joint.
+the payload, friction in the joint; structural damping only if ``damping_ratio`` > 0.
 
 Outputs (000 eq. 11): the pseudo angle ``α = θ + w(1) / (l + u)`` (the tip's angle seen
 from the hub) and the length variation ``u``, tracked; then ``θ, δ1, δ2`` and the rates of
@@ -113,6 +113,9 @@ class FlexibleRP(eqx.Module):
         Total beam length (m); not in 000 (2 m: the scenario says why).
     gravity : jax.Array
         g (m/s²), acting in the plane of motion. 9.81.
+    damping_ratio : jax.Array
+        Structural damping ζ of each mode (000: none, 0): a modal force
+        ``−2 ζ sqrt(k_jj m_jj) δ̇_j`` with the modal stiffness and mass on the current length.
     """
 
     density: jax.Array = param(2729.5)
@@ -124,6 +127,7 @@ class FlexibleRP(eqx.Module):
     length: jax.Array = param(1.0)
     beam_length: jax.Array = param(2.0)
     gravity: jax.Array = param(9.81)
+    damping_ratio: jax.Array = param(0.0)
 
     n_state = 8
     n_input = 2
@@ -193,11 +197,19 @@ class FlexibleRP(eqx.Module):
         """Total mechanical energy of state ``x`` (J): conserved with no input."""
         return self.kinetic_energy(x[:4], x[4:]) + self.potential_energy(x[:4])
 
+    def modal_damping(self, q: jax.Array, qd: jax.Array) -> jax.Array:
+        """Structural damping forces (4,): zero on θ and u."""
+        exposed, _ = self._exposed(q)
+        k = self.youngs_modulus * self.second_moment / exposed**3 * jnp.diag(jnp.asarray(_BENDING))
+        m = jnp.diagonal(self.mass_matrix(q))[2:]
+        return jnp.concatenate([jnp.zeros(2), 2 * self.damping_ratio * jnp.sqrt(k * m) * qd[2:]])
+
     def bias(self, q: jax.Array, qd: jax.Array) -> jax.Array:
-        """``h(q, q̇) + ∂V/∂q``: Coriolis, centripetal, bending and gravity forces (4,)."""
+        """``h(q, q̇) + ∂V/∂q``: Coriolis, centripetal, bending, gravity and structural
+        damping forces (4,)."""
         _, mdot_qd = jax.jvp(lambda q_: self.mass_matrix(q_) @ qd, (q,), (qd,))
         dT_dq = jax.grad(lambda q_: self.kinetic_energy(q_, qd))(q)
-        return mdot_qd - dT_dq + jax.grad(self.potential_energy)(q)
+        return mdot_qd - dT_dq + jax.grad(self.potential_energy)(q) + self.modal_damping(q, qd)
 
     def generalized_force(self, u: jax.Array) -> jax.Array:
         """``B [T, F]``: the inputs act on θ and u only."""
