@@ -1,0 +1,283 @@
+"""Fixed-base serial manipulators from URDF: Newton–Euler dynamics in body frames.
+
+Body ``i`` moves with joint ``i``. Its frame is placed in body ``i−1``'s frame by the fixed
+transform of the URDF joint (``rot_i``, ``trans_i``) followed by the joint motion about (or
+along) the unit ``axis_i``. Each body's inertia is kept about its own frame's origin as mass
+``m``, first moment ``h = m c`` and rotational inertia ``I_o``, so a flange payload simply
+adds to the last body's three.
+
+**Inverse dynamics** is the recursive Newton–Euler algorithm (Luh, Walker & Paul 1980;
+Featherstone 2008 §5.3) on 3-vectors. With ``E_i`` the rotation from body ``i−1`` to body
+``i`` coordinates, ``r_i`` the joint's position in body ``i−1`` and ``s_i`` its axis, the
+outward pass is
+
+    ω_i = E_i ω_{i−1} + s_i q̇_i                      (revolute)
+    ω̇_i = E_i ω̇_{i−1} + s_i q̈_i + (E_i ω_{i−1}) × s_i q̇_i
+    a_i = E_i (a_{i−1} + ω̇_{i−1} × r_i + ω_{i−1} × (ω_{i−1} × r_i))
+          [+ s_i q̈_i + 2 ω_i × s_i q̇_i for a prismatic joint, whose ω̇ term is dropped]
+
+starting from ``a_0 = −g`` (gravity as a base acceleration), and the inward pass
+
+    f_i = m a_i + ω̇_i × h + ω_i × (ω_i × h) + E_{i+1}ᵀ f_{i+1}
+    n_i = I_o ω̇_i + ω_i × (I_o ω_i) + h × a_i + E_{i+1}ᵀ n_{i+1} + r_{i+1} × E_{i+1}ᵀ f_{i+1}
+    τ_i = s_i · n_i (revolute) or s_i · f_i (prismatic)
+
+The mass matrix is the inverse dynamics of unit accelerations without velocity or gravity
+(one vmapped RNEA per column), the bias is RNEA with ``q̈ = 0``, and forward dynamics solves
+``M q̈ = τ − bias`` by Cholesky. Every small product is written as broadcast-multiply-sum,
+which XLA on CPU fuses (ARCHITECTURE.md).
+
+Joint friction: viscous ``F_v q̇`` and a smoothed Coulomb ``F_c tanh(q̇ / v_s)``.
+``tests/test_serial.py`` checks every method against Pinocchio on two URDFs.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from trackctl.core.params import param
+from trackctl.core.types import Reference
+from trackctl.plants.manipulator import state_on_reference
+from trackctl.plants.urdf import read_chain
+
+URDF_DIR = Path(__file__).parent / "urdf"
+"""Bundled robot descriptions (``ur5.urdf``)."""
+
+
+def _mv(a: jax.Array, v: jax.Array) -> jax.Array:
+    """``a @ v`` for a 3×3 matrix, as multiply-sum."""
+    return (a * v[None, :]).sum(-1)
+
+
+def _mtv(a: jax.Array, v: jax.Array) -> jax.Array:
+    """``aᵀ @ v`` for a 3×3 matrix."""
+    return (a * v[:, None]).sum(0)
+
+
+def _mm(a: jax.Array, b: jax.Array) -> jax.Array:
+    return (a[:, :, None] * b[None, :, :]).sum(1)
+
+
+def _rotation(axis: jax.Array, angle: jax.Array) -> jax.Array:
+    """Rodrigues: rotation by ``angle`` about the unit ``axis``."""
+    k = jnp.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return jnp.eye(3) + jnp.sin(angle) * k + (1.0 - jnp.cos(angle)) * _mm(k, k)
+
+
+class SerialArm(eqx.Module):
+    """A fixed-base serial arm; state ``[q, q̇]``, input joint torques/forces.
+
+    Attributes
+    ----------
+    rot, trans : jax.Array, shape (n, 3, 3) and (n, 3)
+        Each joint's fixed placement in the previous body's frame.
+    axis : jax.Array, shape (n, 3)
+        Joint axes in their own frames.
+    prismatic : jax.Array, shape (n,)
+        1.0 for a prismatic joint, 0.0 for a revolute one.
+    mass, first_moment, inertia : jax.Array, shapes (n,), (n, 3), (n, 3, 3)
+        Body inertias about their frame origins (kg, kg·m, kg·m²).
+    flange_rot, flange_trans : jax.Array
+        The flange frame in the last body's frame.
+    payload_mass, payload_com, payload_inertia : jax.Array
+        A payload at the flange: mass (kg), centre of mass in the flange frame (m), inertia
+        about its centre of mass in the flange frame (kg·m²).
+    gravity : jax.Array, shape (3,)
+        Gravity in the base frame (m/s²).
+    viscous, coulomb : jax.Array, shape (n,)
+        Joint friction coefficients (N·m·s/rad, N·m).
+    coulomb_velocity : jax.Array
+        Smoothing velocity of the Coulomb term (rad/s).
+    names : tuple of str
+        Joint names (static).
+    """
+
+    rot: jax.Array = param()
+    trans: jax.Array = param()
+    axis: jax.Array = param()
+    prismatic: jax.Array = param()
+    mass: jax.Array = param()
+    first_moment: jax.Array = param()
+    inertia: jax.Array = param()
+    flange_rot: jax.Array = param()
+    flange_trans: jax.Array = param()
+    payload_mass: jax.Array = param(0.0)
+    payload_com: jax.Array = param((0.0, 0.0, 0.0))
+    payload_inertia: jax.Array = param(((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
+    gravity: jax.Array = param((0.0, 0.0, -9.81))
+    viscous: jax.Array = param(0.0)
+    coulomb: jax.Array = param(0.0)
+    coulomb_velocity: jax.Array = param(0.01)
+    names: tuple[str, ...] = eqx.field(static=True, default=())
+
+    @classmethod
+    def from_urdf(cls, path: str | Path, **params) -> SerialArm:
+        """The arm described by a URDF file; ``params`` set payload, gravity, friction."""
+        chain = read_chain(Path(path))
+        n = len(chain.names)
+        return cls(
+            rot=chain.rot,
+            trans=chain.trans,
+            axis=chain.axis,
+            prismatic=np.array([k == "prismatic" for k in chain.kinds], dtype=float),
+            mass=np.array([b.mass for b in chain.bodies]),
+            first_moment=np.stack([b.first_moment for b in chain.bodies]),
+            inertia=np.stack([b.inertia for b in chain.bodies]),
+            flange_rot=chain.flange_rot,
+            flange_trans=chain.flange_trans,
+            names=tuple(chain.names),
+            **{"viscous": np.zeros(n), "coulomb": np.zeros(n), **params},
+        )
+
+    @property
+    def n_dof(self) -> int:
+        return len(self.names)
+
+    @property
+    def n_state(self) -> int:
+        return 2 * self.n_dof
+
+    @property
+    def n_input(self) -> int:
+        return self.n_dof
+
+    @property
+    def n_output(self) -> int:
+        return 2 * self.n_dof
+
+    @property
+    def n_tracked(self) -> int:
+        return self.n_dof
+
+    def _bodies(self):
+        """Body inertias with the payload added to the last one."""
+        m_p, c_p, i_p = self.payload_mass, self.payload_com, self.payload_inertia
+        c = _mv(self.flange_rot, c_p) + self.flange_trans
+        i_here = _mm(_mm(self.flange_rot, i_p), self.flange_rot.T) + m_p * (
+            jnp.sum(c * c) * jnp.eye(3) - c[:, None] * c[None, :]
+        )
+        mass = self.mass.at[-1].add(m_p)
+        first = self.first_moment.at[-1].add(m_p * c)
+        inertia = self.inertia.at[-1].add(i_here)
+        return mass, first, inertia
+
+    def _joint_transforms(self, q: jax.Array):
+        """Per joint: ``E_i`` (previous body → body i coordinates) and ``r_i``."""
+        out = []
+        for i in range(self.n_dof):
+            motion = _rotation(self.axis[i], q[i] * (1.0 - self.prismatic[i]))
+            placement = _mm(self.rot[i], motion)
+            r = self.trans[i] + self.prismatic[i] * q[i] * _mv(self.rot[i], self.axis[i])
+            out.append((placement.T, r))
+        return out
+
+    def rnea(self, q, qd, qdd, gravity) -> jax.Array:
+        """Joint forces for ``q, q̇, q̈`` with ``gravity`` (3,) as a base acceleration."""
+        mass, first, inertia = self._bodies()
+        transforms = self._joint_transforms(q)
+        w = jnp.zeros(3)
+        wd = jnp.zeros(3)
+        a = -gravity
+        kin = []
+        for i, (e, r) in enumerate(transforms):
+            s = self.axis[i]
+            rev = 1.0 - self.prismatic[i]
+            a = _mv(e, a + jnp.cross(wd, r) + jnp.cross(w, jnp.cross(w, r)))
+            w_in = _mv(e, w)
+            wd = _mv(e, wd) + rev * (s * qdd[i] + jnp.cross(w_in, s * qd[i]))
+            w = w_in + rev * s * qd[i]
+            a = a + self.prismatic[i] * (s * qdd[i] + 2.0 * jnp.cross(w, s * qd[i]))
+            kin.append((w, wd, a))
+        tau = [None] * self.n_dof
+        f_next = jnp.zeros(3)
+        n_next = jnp.zeros(3)
+        for i in reversed(range(self.n_dof)):
+            w, wd, a = kin[i]
+            h, io = first[i], inertia[i]
+            f = mass[i] * a + jnp.cross(wd, h) + jnp.cross(w, jnp.cross(w, h))
+            n = _mv(io, wd) + jnp.cross(w, _mv(io, w)) + jnp.cross(h, a)
+            if i + 1 < self.n_dof:
+                e_next, r_next = transforms[i + 1]
+                f_back = _mtv(e_next, f_next)
+                f = f + f_back
+                n = n + _mtv(e_next, n_next) + jnp.cross(r_next, f_back)
+            s = self.axis[i]
+            tau[i] = jnp.where(self.prismatic[i] > 0.5, jnp.sum(s * f), jnp.sum(s * n))
+            f_next, n_next = f, n
+        return jnp.stack(tau)
+
+    def friction(self, qd: jax.Array) -> jax.Array:
+        """Viscous plus smoothed Coulomb friction forces."""
+        return self.viscous * qd + self.coulomb * jnp.tanh(qd / self.coulomb_velocity)
+
+    def inverse_dynamics(self, q, qd, qdd) -> jax.Array:
+        """``M q̈ + C q̇ + G + friction`` (RNEA)."""
+        return self.rnea(q, qd, qdd, self.gravity) + self.friction(qd)
+
+    def gravity_torque(self, q) -> jax.Array:
+        """``G(q)``."""
+        zero = jnp.zeros(self.n_dof)
+        return self.rnea(q, zero, zero, self.gravity)
+
+    def bias(self, q, qd) -> jax.Array:
+        """Coriolis, centripetal, gravity and friction forces: ``inverse_dynamics`` at q̈ = 0."""
+        return self.inverse_dynamics(q, qd, jnp.zeros(self.n_dof))
+
+    def mass_matrix(self, q) -> jax.Array:
+        """``M(q)``: RNEA of unit accelerations, no velocity, no gravity."""
+        zero = jnp.zeros(self.n_dof)
+        columns = jax.vmap(lambda e: self.rnea(q, zero, e, jnp.zeros(3)))(jnp.eye(self.n_dof))
+        m = columns.T
+        return 0.5 * (m + m.T)
+
+    def forward_dynamics(self, q, qd, tau) -> jax.Array:
+        """``q̈ = M⁻¹ (τ − bias)`` by Cholesky."""
+        factor = jax.scipy.linalg.cho_factor(self.mass_matrix(q))
+        return jax.scipy.linalg.cho_solve(factor, tau - self.bias(q, qd))
+
+    def forward_kinematics(self, q) -> tuple[jax.Array, jax.Array]:
+        """Flange pose in the base frame: rotation (3, 3) and position (3,) (m)."""
+        rot, pos = jnp.eye(3), jnp.zeros(3)
+        for e, r in self._joint_transforms(q):
+            pos = pos + _mv(rot, r)
+            rot = _mm(rot, e.T)
+        return _mm(rot, self.flange_rot), pos + _mv(rot, self.flange_trans)
+
+    def jacobian(self, q) -> jax.Array:
+        """Geometric Jacobian (6, n) of the flange, in base-frame axes: rows 0–2 the linear
+        velocity of the flange origin, rows 3–5 the angular velocity."""
+        rot, pos = jnp.eye(3), jnp.zeros(3)
+        axes, origins = [], []
+        for i, (e, r) in enumerate(self._joint_transforms(q)):
+            pos = pos + _mv(rot, r)
+            rot = _mm(rot, e.T)
+            axes.append(_mv(rot, self.axis[i]))
+            origins.append(pos)
+        _, tip = self.forward_kinematics(q)
+        cols = []
+        for i in range(self.n_dof):
+            z = axes[i]
+            linear = jnp.where(self.prismatic[i] > 0.5, z, jnp.cross(z, tip - origins[i]))
+            angular = (1.0 - self.prismatic[i]) * z
+            cols.append(jnp.concatenate([linear, angular]))
+        return jnp.stack(cols, 1)
+
+    def dynamics(self, t, x, u) -> jax.Array:
+        n = self.n_dof
+        return jnp.concatenate([x[n:], self.forward_dynamics(x[:n], x[n:], u)])
+
+    def output(self, x) -> jax.Array:
+        return x
+
+    def initial_state(self, ref: Reference) -> jax.Array:
+        return state_on_reference(ref)
+
+    def signal_names(self) -> dict[str, list[str]]:
+        q = list(self.names)
+        qd = [f"{name}_dot" for name in q]
+        return {"state": q + qd, "input": [f"tau_{name}" for name in q], "output": q + qd}
