@@ -50,10 +50,12 @@ def test_dynamics_match_pinocchio(path):
         np.testing.assert_allclose(
             arm.gravity_torque(jq), pin.computeGeneralizedGravity(model, data, q), atol=TOL
         )
+        expected = pin.aba(model, data, q, qd, tau)
         np.testing.assert_allclose(
-            arm.forward_dynamics(jq, jqd, jnp.asarray(tau)),
-            pin.aba(model, data, q, qd, tau),
-            atol=TOL,
+            arm.forward_dynamics(jq, jqd, jnp.asarray(tau)), expected, atol=TOL
+        )
+        np.testing.assert_allclose(
+            arm.forward_dynamics_crba(jq, jqd, jnp.asarray(tau)), expected, atol=TOL
         )
 
 

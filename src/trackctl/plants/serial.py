@@ -23,9 +23,10 @@ starting from ``a_0 = −g`` (gravity as a base acceleration), and the inward pa
     τ_i = s_i · n_i (revolute) or s_i · f_i (prismatic)
 
 The mass matrix is the inverse dynamics of unit accelerations without velocity or gravity
-(one vmapped RNEA per column), the bias is RNEA with ``q̈ = 0``, and forward dynamics solves
-``M q̈ = τ − bias`` by Cholesky. Every small product is written as broadcast-multiply-sum,
-which XLA on CPU fuses (ARCHITECTURE.md).
+(one vmapped RNEA per column) and the bias is RNEA with ``q̈ = 0``. Forward dynamics is the
+articulated-body algorithm (``forward_dynamics``); ``forward_dynamics_crba`` solves
+``M q̈ = τ − bias`` by Cholesky instead, kept to compare. Every small product is written
+as broadcast-multiply-sum, which XLA on CPU fuses (ARCHITECTURE.md).
 
 Joint friction: viscous ``F_v q̇`` and a smoothed Coulomb ``F_c tanh(q̇ / v_s)``.
 ``tests/test_serial.py`` checks every method against Pinocchio on two URDFs.
@@ -61,6 +62,46 @@ def _mtv(a: jax.Array, v: jax.Array) -> jax.Array:
 
 def _mm(a: jax.Array, b: jax.Array) -> jax.Array:
     return (a[:, :, None] * b[None, :, :]).sum(1)
+
+
+def _mv6(a: jax.Array, v: jax.Array) -> jax.Array:
+    return (a * v[None, :]).sum(-1)
+
+
+def _mm6(a: jax.Array, b: jax.Array) -> jax.Array:
+    return (a[:, :, None] * b[None, :, :]).sum(1)
+
+
+def _skew(v: jax.Array) -> jax.Array:
+    return jnp.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def _motion_transform(e: jax.Array, r: jax.Array) -> jax.Array:
+    """6×6 ``X = [[E, 0], [−E [r]×, E]]``: motion from the parent frame to a frame at ``r``
+    (parent coordinates) rotated by ``Eᵀ``."""
+    top = jnp.concatenate([e, jnp.zeros((3, 3))], 1)
+    bottom = jnp.concatenate([-_mm(e, _skew(r)), e], 1)
+    return jnp.concatenate([top, bottom], 0)
+
+
+def _spatial_inertia(m: jax.Array, h: jax.Array, i_o: jax.Array) -> jax.Array:
+    """6×6 inertia about the frame origin from mass, first moment and ``I_o``."""
+    hx = _skew(h)
+    top = jnp.concatenate([i_o, hx], 1)
+    bottom = jnp.concatenate([-hx, m * jnp.eye(3)], 1)
+    return jnp.concatenate([top, bottom], 0)
+
+
+def _cross_motion(v: jax.Array, m: jax.Array) -> jax.Array:
+    """``v ×ₘ m`` for spatial motion vectors ``[ω; v]``."""
+    w, lin = v[:3], v[3:]
+    return jnp.concatenate([jnp.cross(w, m[:3]), jnp.cross(w, m[3:]) + jnp.cross(lin, m[:3])])
+
+
+def _cross_force(v: jax.Array, f: jax.Array) -> jax.Array:
+    """``v ×_f f`` for a spatial force ``[n; f]``."""
+    w, lin = v[:3], v[3:]
+    return jnp.concatenate([jnp.cross(w, f[:3]) + jnp.cross(lin, f[3:]), jnp.cross(w, f[3:])])
 
 
 def _rotation(axis: jax.Array, angle: jax.Array) -> jax.Array:
@@ -235,10 +276,59 @@ class SerialArm(eqx.Module):
         m = columns.T
         return 0.5 * (m + m.T)
 
-    def forward_dynamics(self, q, qd, tau) -> jax.Array:
-        """``q̈ = M⁻¹ (τ − bias)`` by Cholesky."""
+    def forward_dynamics_crba(self, q, qd, tau) -> jax.Array:
+        """``q̈ = M⁻¹ (τ − bias)`` by Cholesky (the alternative to ABA, kept to compare)."""
         factor = jax.scipy.linalg.cho_factor(self.mass_matrix(q))
         return jax.scipy.linalg.cho_solve(factor, tau - self.bias(q, qd))
+
+    def forward_dynamics(self, q, qd, tau) -> jax.Array:
+        """``q̈`` by the articulated-body algorithm (Featherstone 2008, Table 7.1).
+
+        Spatial vectors are ``[angular; linear]`` in body coordinates; ``X_i`` maps motion
+        from body ``i−1`` to body ``i``. Outward: velocities and velocity-product
+        accelerations ``c_i``; inward: articulated inertias ``I^A`` and bias forces ``p^A``;
+        outward: accelerations, with gravity as the base acceleration ``(0, −g)``.
+        """
+        mass, first, inertia = self._bodies()
+        transforms = self._joint_transforms(q)
+        tau = tau - self.friction(qd)
+        n = self.n_dof
+        xs, ss, vs, cs, ias, pas = [], [], [], [], [], []
+        v = jnp.zeros(6)
+        for i, (e, r) in enumerate(transforms):
+            x = _motion_transform(e, r)
+            rev = 1.0 - self.prismatic[i]
+            s_i = jnp.concatenate([rev * self.axis[i], self.prismatic[i] * self.axis[i]])
+            v = _mv6(x, v) + s_i * qd[i]
+            c = _cross_motion(v, s_i * qd[i])
+            ia = _spatial_inertia(mass[i], first[i], inertia[i])
+            pa = _cross_force(v, _mv6(ia, v))
+            xs.append(x)
+            ss.append(s_i)
+            vs.append(v)
+            cs.append(c)
+            ias.append(ia)
+            pas.append(pa)
+        us, ds, uu = [None] * n, [None] * n, [None] * n
+        for i in reversed(range(n)):
+            u_vec = _mv6(ias[i], ss[i])
+            d = jnp.sum(ss[i] * u_vec)
+            u = tau[i] - jnp.sum(ss[i] * pas[i])
+            us[i], ds[i], uu[i] = u_vec, d, u
+            if i > 0:
+                ia = ias[i] - u_vec[:, None] * u_vec[None, :] / d
+                pa = pas[i] + _mv6(ia, cs[i]) + u_vec * u / d
+                xt = xs[i].T
+                ias[i - 1] = ias[i - 1] + _mm6(_mm6(xt, ia), xs[i])
+                pas[i - 1] = pas[i - 1] + _mv6(xt, pa)
+        a = jnp.concatenate([jnp.zeros(3), -self.gravity])
+        qdd = []
+        for i in range(n):
+            a = _mv6(xs[i], a) + cs[i]
+            qdd_i = (uu[i] - jnp.sum(us[i] * a)) / ds[i]
+            a = a + ss[i] * qdd_i
+            qdd.append(qdd_i)
+        return jnp.stack(qdd)
 
     def forward_kinematics(self, q) -> tuple[jax.Array, jax.Array]:
         """Flange pose in the base frame: rotation (3, 3) and position (3,) (m)."""
