@@ -73,3 +73,5 @@ def test_bench_quick_json_has_the_keys():
     assert data["anchors"]["numpy_planar2_ctc_steps_per_s"] > 0
     assert data["anchors"]["numpy_batch_planar2_ctc_arm_steps_per_s"] > 0
     assert data["campaign"]["runs"] == 150 and data["campaign"]["arm_steps_per_s"] > 0
+    assert data["single_steps_per_s"]["serial6_ctc"]["median"] > 0
+    assert data["anchors"]["pinocchio_serial6_ctc_steps_per_s"] > 0

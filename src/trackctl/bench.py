@@ -50,8 +50,9 @@ TARGETS = {
     "planar2 batch, arm-steps/s": 2e7,
     "controller step latency median on planar2, µs (max over its controllers)": 20.0,
     "planar2 campaign, 1000 draws × 3 controllers, wall s": 60.0,
+    "UR5 computed torque vs Python loop around Pinocchio": 1.0,
 }
-"""Issues 8 and 9's targets on the 2-core machine (latency and wall time: upper bounds)."""
+"""Issues 8, 9 and 4's targets on the 2-core machine (latency and wall time: upper bounds)."""
 
 
 def _planar2_numpy(p: dict[str, float]):
@@ -229,6 +230,69 @@ def campaign_rate(draws: int, duration: float = 10.0) -> dict[str, float]:
         wall = time.perf_counter() - start
     steps = campaign.planned * whole_periods(duration, campaign.scenario.sample_time)
     return {"runs": campaign.planned, "wall_s": wall, "arm_steps_per_s": steps / wall}
+
+
+def _serial6_ctc(duration: float):
+    """The UR5 (bundled URDF) under computed torque (Kp = 400, Kv = 40 on every joint) on
+    q_d = 0.2 + 0.5 sin t rad, 1 kHz, RK4 at the control period: plant, controller, reference."""
+    from trackctl.controllers.ctc import ComputedTorque
+    from trackctl.plants.serial import URDF_DIR, SerialArm
+    from trackctl.trajectories.sinusoids import SumOfSines
+
+    arm = SerialArm.from_urdf(URDF_DIR / "ur5.urdf")
+    ctc = ComputedTorque(
+        model=arm, kp=np.full(6, 400.0), kv=np.full(6, 40.0), ki=np.zeros(6), sample_time=1e-3
+    )
+    reference = SumOfSines(
+        offset=np.full(6, 0.2),
+        amplitude=np.full((1, 6), 0.5),
+        angular_frequency=np.ones((1, 6)),
+        phase=np.zeros((1, 6)),
+    )
+    return arm, ctc, reference
+
+
+def serial6_ctc_rate(duration: float, repeats: int) -> dict[str, float]:
+    """Steps/s of the jitted UR5 computed-torque loop (after its compile)."""
+    from trackctl.core.simulate import simulate
+
+    arm, ctc, reference = _serial6_ctc(duration)
+    kw = {"sample_time": 1e-3, "duration": duration}
+    simulate(arm, ctc, reference, **kw)
+    rates = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        simulate(arm, ctc, reference, **kw)
+        rates.append(duration / 1e-3 / (time.perf_counter() - start))
+    return _stats(rates)
+
+
+def pinocchio_serial6_ctc_rate(duration: float) -> float | None:
+    """The same loop in Python around ``pin.rnea`` (controller) and ``pin.aba`` (RK4 plant);
+    None without Pinocchio (``pin``, in the dev extra)."""
+    try:
+        import pinocchio as pin
+    except ImportError:
+        return None
+    from trackctl.plants.serial import URDF_DIR
+
+    model = pin.buildModelFromUrdf(str(URDF_DIR / "ur5.urdf"))
+    data = model.createData()
+    ts, n = 1e-3, int(round(duration / 1e-3))
+
+    def f(x, tau):
+        return np.concatenate([x[6:], pin.aba(model, data, x[:6], x[6:], tau)])
+
+    x = np.concatenate([np.full(6, 0.2), np.full(6, 0.5)])
+    start = time.perf_counter()
+    for k in range(n):
+        t = k * ts
+        pos, vel, acc = 0.2 + 0.5 * np.sin(t), 0.5 * np.cos(t), -0.5 * np.sin(t)
+        tau = pin.rnea(
+            model, data, x[:6], x[6:], acc + 40.0 * (vel - x[6:]) + 400.0 * (pos - x[:6])
+        )
+        x = _rk4(f, x, tau, ts)
+    return n / (time.perf_counter() - start)
 
 
 def n_steps(scenario) -> int:
@@ -416,7 +480,7 @@ def measure(quick: bool = False) -> dict[str, Any]:
         ("planar2_sensing_ctc_ideal_chain", ideal, "ctc"),
     ]:
         single[label] = _stats(loop_rate(scenario, controller, repeats)[1])
-    single["serial6_ctc"] = None
+    single["serial6_ctc"] = serial6_ctc_rate(2.0 if quick else 10.0, repeats)
     single["veloce_l1"] = None
     compile_s = {"planar2_ctc": compile_times(demo, "ctc")}
     batch = {
@@ -438,7 +502,7 @@ def measure(quick: bool = False) -> dict[str, Any]:
     anchors = {
         "numpy_planar2_ctc_steps_per_s": numpy_single,
         "python_control_planar2_pd_steps_per_s": python_control,
-        "pinocchio_serial6_ctc_steps_per_s": None,
+        "pinocchio_serial6_ctc_steps_per_s": pinocchio_serial6_ctc_rate(2.0 if quick else 10.0),
         "mujoco_serial6_steps_per_s": None,
         "numpy_batch_planar2_ctc_arm_steps_per_s": numpy_batch,
     }
@@ -451,6 +515,9 @@ def measure(quick: bool = False) -> dict[str, Any]:
         "sensing_chain_rate_fraction": single["planar2_sensing_ctc"]["median"]
         / single["planar2_sensing_ctc_ideal_chain"]["median"],
         "campaign_vs_numpy_batch": campaign["arm_steps_per_s"] / numpy_batch,
+        "serial6_ctc_vs_pinocchio_loop": None
+        if anchors["pinocchio_serial6_ctc_steps_per_s"] is None
+        else single["serial6_ctc"]["median"] / anchors["pinocchio_serial6_ctc_steps_per_s"],
     }
     achieved = {
         "planar2 single run, steps/s": single["planar2_ctc"]["median"],
@@ -461,6 +528,10 @@ def measure(quick: bool = False) -> dict[str, Any]:
         ),
         "planar2 campaign, 1000 draws × 3 controllers, wall s": campaign["wall_s"],
     }
+    if ratios["serial6_ctc_vs_pinocchio_loop"] is not None:
+        achieved["UR5 computed torque vs Python loop around Pinocchio"] = ratios[
+            "serial6_ctc_vs_pinocchio_loop"
+        ]
     if quick:  # 50 short draws say nothing about the 1000-draw target
         del achieved["planar2 campaign, 1000 draws × 3 controllers, wall s"]
     targets = {
@@ -485,8 +556,9 @@ def measure(quick: bool = False) -> dict[str, Any]:
         "anchors": anchors,
         "ratios": ratios,
         "targets": targets,
-        "not_yet": "serial6 and veloce entries are null until those plants land (issues 4 and 5); "
-        "python-control's anchor is null without the `bench` extra (pip install trackctl[bench])",
+        "not_yet": "the serial6 batch, MuJoCo and veloce entries are null until issues 4 and 5 "
+        "finish; python-control's and Pinocchio's anchors are null without the `bench` and "
+        "`dev` extras",
     }
 
 
