@@ -135,3 +135,61 @@ def test_bad_urdf_is_a_clear_error(tmp_path):
     )
     with pytest.raises(URDFError, match="no revolute or prismatic joint"):
         read_chain(none)
+
+
+def test_two_link_urdf_equals_planar2_closed_form():
+    """The bundled two-link URDF, read by SerialArm, against planar2's closed-form M, C, G
+    (Slotine & Li; δ2 = 30° clockwise) with a payload and gravity: rtol 1e-12."""
+    from trackctl.plants.planar2 import Planar2
+
+    arm = SerialArm.from_urdf(
+        URDF_DIR / "two_link.urdf", gravity=[0.0, -9.81, 0.0], payload_mass=0.7
+    )
+    closed_form = Planar2(payload=0.7, gravity=9.81)
+    for q, qd, qdd in states(2, seed=5):
+        jq, jqd, jqdd = (jnp.asarray(v) for v in (q, qd, qdd))
+        np.testing.assert_allclose(arm.mass_matrix(jq), closed_form.mass_matrix(jq), rtol=1e-12)
+        np.testing.assert_allclose(
+            arm.inverse_dynamics(jq, jqd, jqdd),
+            closed_form.inverse_dynamics(jq, jqd, jqdd),
+            rtol=1e-12,
+            atol=1e-12,
+        )
+
+
+def test_a_ur5_scenario_runs_and_a_bad_robot_is_named(tmp_path):
+    from trackctl.errors import ScenarioError
+    from trackctl.scenarios import load, run
+
+    text = """
+name = "ur5-ctc"
+sample_time = "1 ms"
+duration = "0.2 s"
+[plant]
+kind = "serial"
+urdf = "ur5"
+[nominal]
+payload_mass = 0.0
+[trajectory]
+kind = "one_minus_cos"
+amplitude = [0.3, 0.2, 0.2, 0.1, 0.1, 0.1]
+angular_frequency = "0.5 Hz"
+[controllers.ctc]
+kind = "ctc"
+kp = 400.0
+kv = 40.0
+[controllers.pd]
+kind = "pd"
+kp = [900, 900, 500, 20, 20, 2]
+kd = [60, 60, 40, 2, 2, 0.1]
+"""
+    path = tmp_path / "ur5.toml"
+    path.write_text(text)
+    by_name = {r.name: r for r in run(load(path)).runs}
+    assert by_name["ctc"].status == by_name["pd"].status == "ok"
+    # Matched-model computed torque tracks to O(Ts) (1e-4 rad); PD without gravity
+    # compensation sags by centiradians (measured 0.045 rad rms).
+    assert by_name["ctc"].metrics.composite["rms"] < 1e-4
+    assert by_name["pd"].metrics.composite["rms"] > 0.01
+    with pytest.raises(ScenarioError, match="plant.urdf: no bundled robot or file 'ur6'"):
+        run(load(path, ["plant.urdf=ur6"]))

@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Annotated, Literal
 
 from annotated_types import Ge, Gt, Len
 
+from trackctl.core.vectors import per_channel
 from trackctl.errors import FieldError
 from trackctl.plants.flexible_rp import FlexibleRP
 from trackctl.plants.planar2 import Planar2
+from trackctl.plants.serial import URDF_DIR, SerialArm
+from trackctl.plants.urdf import URDFError
 from trackctl.registry import ComponentConfig, register
 from trackctl.scenarios.units import Acceleration, Angle, Dampings, Inertia, Length, Mass
 
@@ -68,3 +72,53 @@ class FlexibleRPConfig(ComponentConfig):
                 "of the beam lies behind the hub",
             )
         return FlexibleRP(**self.model_dump(exclude={"kind"}))
+
+
+@register("plant", "serial")
+class SerialConfig(ComponentConfig):
+    """A serial arm from URDF: ``urdf`` is a bundled robot (``ur5``, ``two_link``) or a path.
+
+    ``payload_mass`` (kg), ``payload_com`` (m, flange frame), ``payload_inertia`` (kg·m²,
+    about its centre of mass, flange frame); ``gravity`` (m/s², base frame); joint
+    ``viscous`` (N·m·s/rad) and ``coulomb`` (N·m) friction, one value or one per joint;
+    ``coulomb_velocity`` (rad/s) smooths the Coulomb term.
+    """
+
+    kind: Literal["serial"] = "serial"
+    urdf: str
+    payload_mass: Annotated[Mass, Ge(0)] = 0.0
+    payload_com: Annotated[list[float], Len(3, 3)] = [0.0, 0.0, 0.0]
+    payload_inertia: Annotated[list[Annotated[list[float], Len(3, 3)]], Len(3, 3)] = [
+        [0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0],
+    ]
+    gravity: Annotated[list[float], Len(3, 3)] = [0.0, 0.0, -9.81]
+    viscous: float | list[float] = 0.0
+    coulomb: float | list[float] = 0.0
+    coulomb_velocity: Annotated[float, Gt(0)] = 0.01
+
+    example = {"urdf": "two_link", "gravity": [0.0, -9.81, 0.0], "payload_mass": 0.5}
+
+    def build(self) -> SerialArm:
+        path = URDF_DIR / f"{self.urdf}.urdf"
+        if not path.is_file():
+            path = Path(self.urdf)
+        if not path.is_file():
+            bundled = ", ".join(sorted(p.stem for p in URDF_DIR.glob("*.urdf")))
+            raise FieldError("urdf", f"no bundled robot or file {self.urdf!r} (bundled: {bundled})")
+        try:
+            arm = SerialArm.from_urdf(path)
+        except URDFError as exc:
+            raise FieldError("urdf", str(exc)) from None
+        n = arm.n_dof
+        return SerialArm.from_urdf(
+            path,
+            payload_mass=self.payload_mass,
+            payload_com=self.payload_com,
+            payload_inertia=self.payload_inertia,
+            gravity=self.gravity,
+            viscous=per_channel("viscous", self.viscous, n, "joint"),
+            coulomb=per_channel("coulomb", self.coulomb, n, "joint"),
+            coulomb_velocity=self.coulomb_velocity,
+        )
