@@ -7,7 +7,7 @@ from trackctl import registry
 from trackctl.core.check import check_actuator, check_controller, check_plant, check_sensor
 from trackctl.errors import FieldError
 
-MODEL_BASED_RIGID = {"ctc", "pd_gravity"}
+MODEL_BASED_RIGID = {"ctc", "pd_gravity", "feedforward"}
 """Controllers that invert a rigid, fully actuated model: refused on a flexible link."""
 
 FLEXIBLE_ONLY = {"predictive_lag", "shuai"}

@@ -9,12 +9,14 @@ import math
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from annotated_types import Ge, Le
+from annotated_types import Ge, Gt, Le
 
 from trackctl.controllers.ctc import ComputedTorque
+from trackctl.controllers.feedforward import DynamicFeedforward
 from trackctl.controllers.pd import PD, PDGravity
 from trackctl.controllers.pid import PID
 from trackctl.controllers.predictive_lag import PredictiveLag
+from trackctl.controllers.tdc import TimeDelayControl
 from trackctl.core.vectors import per_channel
 from trackctl.errors import FieldError
 from trackctl.registry import ComponentConfig, register
@@ -196,3 +198,55 @@ def _predictive(config, model: Any, sample_time: float, horizon, history, compen
         compensate_lag=compensate,
         tip_weight=config.tip_weight,
     )
+
+
+@register("controller", "tdc")
+class TDCConfig(ComponentConfig):
+    """``TimeDelayControl`` (001 eq. 6): ``gain`` M̄ as one value per joint (diagonal) or a
+    full matrix (kg·m²), ``scale`` multiplying it (001's 0.8 M̄, 1.2 M̄), ``kp`` (1/s²),
+    ``kv`` (1/s)."""
+
+    kind: Literal["tdc"] = "tdc"
+    gain: list[float] | list[list[float]]
+    scale: Annotated[float, Gt(0)] = 1.0
+    kp: Gains
+    kv: Gains
+
+    example = {"gain": [2.0, 0.5], "kp": 100.0, "kv": 20.0}
+
+    def build(self, model: Any, sample_time: float) -> TimeDelayControl:
+        n = _joints(model)
+        gain = np.asarray(self.gain, dtype=float)
+        if gain.ndim == 1:
+            gain = np.diag(per_channel("gain", list(gain), n, "joint"))
+        if gain.shape != (n, n):
+            raise FieldError("gain", f"expected {n} values or an {n}×{n} matrix, got {gain.shape}")
+        if np.linalg.matrix_rank(gain) < n:
+            raise FieldError("gain", "M̄ must be invertible (001 eq. 8)")
+        return TimeDelayControl(
+            gain=self.scale * gain,
+            kp=per_channel("kp", self.kp, n, "joint"),
+            kv=per_channel("kv", self.kv, n, "joint"),
+            sample_time=sample_time,
+        )
+
+
+@register("controller", "feedforward")
+class FeedforwardConfig(ComponentConfig):
+    """``DynamicFeedforward``: nominal Newton–Euler torques on the reference plus PD with
+    ``kp`` (N·m/rad) and ``kv`` (N·m·s/rad)."""
+
+    kind: Literal["feedforward"] = "feedforward"
+    kp: Gains
+    kv: Gains
+
+    example = {"kp": [400.0, 200.0], "kv": [40.0, 20.0]}
+
+    def build(self, model: Any, sample_time: float) -> DynamicFeedforward:
+        _rigid_model(model, "feedforward")
+        n = _joints(model)
+        return DynamicFeedforward(
+            model=model,
+            kp=per_channel("kp", self.kp, n, "joint"),
+            kv=per_channel("kv", self.kv, n, "joint"),
+        )

@@ -1,0 +1,63 @@
+"""Time-delay control (001 eq. 6) and dynamic feedforward on the two-link arm of planar2-ctc
+(true payload 1.2 kg, model 1.0 kg, vertical plane)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from trackctl.scenarios import build, load_named, run
+
+FULL_GAIN = "[[9.42, 4.01], [4.01, 1.97]]"
+"""M̄ ≈ M(q(0)) of the nominal model (kg·m²)."""
+
+
+def rms_of(overrides, name):
+    result = run(load_named("planar2-ctc", ["duration=2", *overrides]))
+    r = next(r for r in result.runs if r.name == name)
+    return r.status, (None if r.metrics is None else r.metrics.composite["rms"])
+
+
+def tdc(gain, ts="1 ms"):
+    return [
+        f'sample_time="{ts}"',
+        f'plant_step="{ts}"',
+        f'controllers.tdc={{kind="tdc", gain={gain}, kp=400.0, kv=40.0}}',
+    ]
+
+
+def test_tdc_error_is_first_order_in_the_delay_and_absorbs_the_payload_error():
+    """ε of 001 eq. 7 is O(L): halving Ts halves the RMS error (ratio 2 ± 0.2). The delay
+    estimate absorbs the 20 % payload error that computed torque's model carries: TDC's RMS
+    is below a fifth of CTC's with the same injected dynamics (Kp = 400, Kv = 40)."""
+    _, coarse = rms_of(tdc(FULL_GAIN, "1 ms"), "tdc")
+    _, fine = rms_of(tdc(FULL_GAIN, "0.5 ms"), "tdc")
+    assert coarse / fine == pytest.approx(2.0, abs=0.2)
+    _, ctc = rms_of(tdc(FULL_GAIN), "ctc")
+    assert coarse < 0.2 * ctc
+
+
+def test_tdc_stability_and_the_gain_condition_of_eq_8():
+    """‖I − M⁻¹ M̄‖₂ < 1 (001 eq. 8) is sufficient, not necessary. At q(0): the full M̄ meets
+    it (norm ~0) and is stable; diag(3.0, 0.8) breaks it badly (5.6) and diverges;
+    diag(1.0, 0.3) also breaks it (1.6) yet stays stable."""
+    model = build(load_named("planar2-ctc")).nominal
+    m = np.asarray(model.mass_matrix(np.zeros(2)))
+    cases = ((FULL_GAIN, "ok", 1e-3), ("[3.0, 0.8]", "unstable", 5.5), ("[1.0, 0.3]", "ok", 1.6))
+    for gain, expected, norm_expected in cases:
+        g = np.asarray(json.loads(gain))
+        g = g if g.ndim == 2 else np.diag(g)
+        norm = np.linalg.norm(np.eye(2) - np.linalg.solve(m, g), 2)
+        assert norm == pytest.approx(norm_expected, abs=0.1)
+        assert rms_of(tdc(gain), "tdc")[0] == expected
+
+
+def test_feedforward_is_exact_on_a_matched_model():
+    """With the true payload in the model, the Newton–Euler feedforward alone tracks: RMS
+    under 1e-3 rad (zero-order hold only), against PD's 0.19 with the same feedback gains."""
+    ff = 'controllers.ff={kind="feedforward", kp=[2500.0, 800.0], kv=[150.0, 50.0]}'
+    status, matched = rms_of(["nominal.payload=1.2", ff], "ff")
+    _, pd = rms_of(["nominal.payload=1.2"], "pd")
+    assert status == "ok" and matched < 1e-3 and pd > 0.1
+    _, mismatched = rms_of([ff], "ff")
+    assert matched < mismatched < pd
