@@ -61,14 +61,9 @@ def test_bench_quick_json_has_the_keys():
     ):
         assert key in data
     assert data["single_steps_per_s"]["planar2_ctc"]["median"] > 0
-    assert set(data["step_latency_us"]) == {
-        "ctc",
-        "pd",
-        "pd_gravity",
-        "pid",
-        "predictive_lag",
-        "shuai",
-    }
+    from trackctl import registry
+
+    assert set(data["step_latency_us"]) == set(registry.names("controller"))
     assert data["step_latency_us"]["predictive_lag"]["plant"] == "flexible_rp"
     assert data["anchors"]["numpy_planar2_ctc_steps_per_s"] > 0
     assert data["anchors"]["numpy_batch_planar2_ctc_arm_steps_per_s"] > 0
