@@ -58,6 +58,12 @@ def chattering(u: np.ndarray) -> np.ndarray:
         return np.where(denom > 0, rms(du) / denom, 0.0)
 
 
+def final_window_mask(time: np.ndarray, final_window: float) -> np.ndarray:
+    """Samples of the last ``final_window`` seconds (for ``final_max``), with a relative
+    tolerance so that a window of whole periods includes its first sample's rounding."""
+    return time >= time[-1] - final_window + 1e-12 * max(1.0, abs(time[-1]))
+
+
 def error_metrics(
     time: np.ndarray, error: np.ndarray, command: np.ndarray, final_window: float
 ) -> Metrics:
@@ -74,7 +80,7 @@ def error_metrics(
     final_window : float
         Length of the final window for ``final_max`` (s).
     """
-    final = time >= time[-1] - final_window + 1e-12 * max(1.0, abs(time[-1]))
+    final = final_window_mask(time, final_window)
     abs_e = np.abs(error)
     norm_e = np.linalg.norm(error, axis=1)
     per = {

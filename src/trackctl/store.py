@@ -86,24 +86,33 @@ def git_revision() -> str:
     return out.stdout.strip() if out.returncode == 0 else "unknown"
 
 
-def metric_rows(run: ControllerRun) -> list[tuple[str, str, float]]:
-    """``(key, channel, value)`` rows of a run's metrics; none for an unstable run."""
-    if run.metrics is None:
-        return []
-    rows = [(key, "all", value) for key, value in run.metrics.composite.items()]
-    names = run.trace.names
-    n = run.trace.n_tracked
-    channel_names = {
-        "error": names.get("output", [])[:n],
-        "command": names.get("input", []),
-    }
-    for signal, per_key in run.metrics.per_channel.items():
-        labels = channel_names[signal]
+def index_rows(
+    composite: dict[str, float],
+    per_channel: dict[str, dict[str, list[float]]],
+    channel_names: dict[str, list[str]],
+) -> list[tuple[str, str, float]]:
+    """``(key, channel, value)`` rows: composite values under ``"all"``, then each channel's
+    value under its name (``q1``, ``tau2``; its index where no name is given)."""
+    rows = [(key, "all", value) for key, value in composite.items()]
+    for signal, per_key in per_channel.items():
+        labels = channel_names.get(signal, [])
         for key, values in per_key.items():
             rows += [
                 (key, labels[i] if i < len(labels) else str(i), v) for i, v in enumerate(values)
             ]
     return rows
+
+
+def metric_rows(run: ControllerRun) -> list[tuple[str, str, float]]:
+    """``(key, channel, value)`` rows of a run's metrics; none for an unstable run."""
+    if run.metrics is None:
+        return []
+    names = run.trace.names
+    channel_names = {
+        "error": names.get("output", [])[: run.trace.n_tracked],
+        "command": names.get("input", []),
+    }
+    return index_rows(run.metrics.composite, run.metrics.per_channel, channel_names)
 
 
 @dataclass

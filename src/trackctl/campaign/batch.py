@@ -13,6 +13,7 @@ batch of a campaign reuses one compiled loop per controller.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -207,22 +208,27 @@ def evaluate(task: BatchTask) -> list[RunOutcome]:
             )
             for m, (diverged_at, composite, per_channel, i) in zip(members, results, strict=True):
                 case, scenario, parts, _ = built[m]
-                outcome = _outcome(
-                    case, controller, parts.plant, diverged_at, composite, per_channel, i
-                )
-                if outcome.status == "ok" and scenario.metrics.channels:
-                    named = with_channels({}, outcome.per_channel, scenario.metrics.channels)
-                    outcome = RunOutcome(
-                        **{**outcome.__dict__, "metrics": {**outcome.metrics, **named}}
-                    )
-                outcomes.append(outcome)
+                outcomes.append(
+                    _outcome(case, controller, scenario, parts.plant, diverged_at, composite,
+                             per_channel, i)
+                )  # fmt: skip
     wall = (time.perf_counter() - start) / max(len(outcomes), 1)
-    return [_with_wall_time(o, wall) for o in outcomes]
+    return [dataclasses.replace(o, wall_time=wall) for o in outcomes]
 
 
-def _outcome(case, controller, plant, diverged_at, composite, per_channel, i) -> RunOutcome:
+def _outcome(case, controller, scenario, plant, diverged_at, composite, per_channel, i):
+    """The ``RunOutcome`` of run ``i`` of a batch's host arrays (wall time filled later)."""
     ok = bool(np.isinf(diverged_at))
     names = plant.signal_names()
+    channels = (
+        {
+            signal: {k: [float(x) for x in v[i]] for k, v in values.items()}
+            for signal, values in per_channel.items()
+        }
+        if ok
+        else {}
+    )
+    indices = {k: float(composite[k]) for k in METRIC_KEYS}
     return RunOutcome(
         case=case.index,
         controller=controller,
@@ -230,22 +236,10 @@ def _outcome(case, controller, plant, diverged_at, composite, per_channel, i) ->
         status="ok" if ok else "unstable",
         diverged_at=None if ok else float(diverged_at),
         wall_time=0.0,
-        metrics={k: float(composite[k]) for k in METRIC_KEYS} if ok else {},
-        per_channel=(
-            {
-                signal: {k: [float(x) for x in v[i]] for k, v in values.items()}
-                for signal, values in per_channel.items()
-            }
-            if ok
-            else {}
-        ),
+        metrics=with_channels(indices, channels, scenario.metrics.channels) if ok else {},
+        per_channel=channels,
         channel_names={
             "error": list(names.get("output", []))[: plant.n_tracked],
             "command": list(names.get("input", [])),
         },
     )
-
-
-def _with_wall_time(outcome: RunOutcome, wall_time: float) -> RunOutcome:
-    """``outcome`` with its share of the batch's wall time (s)."""
-    return RunOutcome(**{**outcome.__dict__, "wall_time": wall_time})

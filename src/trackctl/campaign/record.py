@@ -22,7 +22,7 @@ import pandas as pd
 import trackctl
 from trackctl.campaign.batch import RunOutcome
 from trackctl.campaign.spec import Campaign
-from trackctl.store import Store, config_hash, config_json, git_revision
+from trackctl.store import Store, config_hash, config_json, git_revision, index_rows
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS campaigns (
@@ -120,9 +120,13 @@ def record_batch(store: Store, campaign: Campaign, outcomes: list[RunOutcome]) -
     now = _now()
     version, revision = trackctl.__version__, git_revision()
     runs, links, metrics = [], [], []
+    configs: dict[int, tuple[str, str]] = {}
     for o in outcomes:
         case = campaign.cases[o.case]
-        config = campaign.case_scenario(case)
+        if o.case not in configs:  # one case's controllers share its scenario table
+            config = campaign.case_scenario(case)
+            configs[o.case] = (config_json(config), config_hash(config))
+        text, digest = configs[o.case]
         rid = run_id(campaign.name, o.case, o.controller)
         runs.append(
             (
@@ -130,8 +134,8 @@ def record_batch(store: Store, campaign: Campaign, outcomes: list[RunOutcome]) -
                 campaign.scenario.name,
                 o.controller,
                 o.seed,
-                config_json(config),
-                config_hash(config),
+                text,
+                digest,
                 version,
                 revision,
                 o.status,
@@ -152,11 +156,7 @@ def record_batch(store: Store, campaign: Campaign, outcomes: list[RunOutcome]) -
                 json.dumps(case.overrides, sort_keys=True),
             )
         )
-        metrics += [(rid, key, "all", value) for key, value in o.metrics.items()]
-        for signal, per_key in o.per_channel.items():
-            labels = o.channel_names[signal]
-            for key, values in per_key.items():
-                metrics += [(rid, key, labels[i], v) for i, v in enumerate(values)]
+        metrics += [(rid, *row) for row in index_rows(o.metrics, o.per_channel, o.channel_names)]
     frames = {
         "runs": pd.DataFrame(runs),
         "campaign_runs": pd.DataFrame(links),

@@ -24,6 +24,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from trackctl.metrics import final_window_mask
+
 
 class MetricSums(NamedTuple):
     """Running sums over the valid periods of one run (channel axis last).
@@ -136,6 +138,4 @@ def finish(sums: MetricSums) -> tuple[dict[str, jax.Array], dict[str, dict[str, 
 
 def final_from(n_periods: int, sample_time: float, final_window: float) -> int:
     """First period of the final window, chosen exactly as ``trackctl.metrics`` does."""
-    time = np.arange(n_periods) * sample_time
-    final = time >= time[-1] - final_window + 1e-12 * max(1.0, abs(time[-1]))
-    return int(np.argmax(final))
+    return int(np.argmax(final_window_mask(np.arange(n_periods) * sample_time, final_window)))
