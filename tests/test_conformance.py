@@ -14,9 +14,7 @@ FLEXIBLE_ONLY = {"predictive_lag", "shuai"}
 """Controllers of a flexible link's pseudo coordinates: refused on a rigid arm."""
 
 
-def built(kind, name, *args):
-    cls = registry.lookup(kind, name)
-    return cls.model_validate({"kind": name, **cls.example}).build(*args)
+built = registry.build_example
 
 
 def example_plants():

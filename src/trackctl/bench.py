@@ -232,7 +232,7 @@ def campaign_rate(draws: int, duration: float = 10.0) -> dict[str, float]:
     return {"runs": campaign.planned, "wall_s": wall, "arm_steps_per_s": steps / wall}
 
 
-def _serial6_ctc(duration: float):
+def _serial6_ctc():
     """The UR5 (bundled URDF) under computed torque (Kp = 400, Kv = 40 on every joint) on
     q_d = 0.2 + 0.5 sin t rad, 1 kHz, RK4 at the control period: plant, controller, reference."""
     from trackctl.controllers.ctc import ComputedTorque
@@ -256,7 +256,7 @@ def serial6_ctc_rate(duration: float, repeats: int) -> dict[str, float]:
     """Steps/s of the jitted UR5 computed-torque loop (after its compile)."""
     from trackctl.core.simulate import simulate
 
-    arm, ctc, reference = _serial6_ctc(duration)
+    arm, ctc, reference = _serial6_ctc()
     kw = {"sample_time": 1e-3, "duration": duration}
     simulate(arm, ctc, reference, **kw)
     rates = []
@@ -387,19 +387,14 @@ def batch_rate(
     return {**_stats(rates), "arms": n_arms, "chunk": chunk}
 
 
-def _example(kind: str, name: str, *args):
-    cls = registry.lookup(kind, name)
-    return cls.model_validate({"kind": name, **cls.example}).build(*args)
-
-
 def _latency_case(name: str):
     """The controller ``name`` built on the first registered example plant it accepts
     (planar2 for the rigid-arm laws, flexible_rp for 000's), with a measurement and a
     reference a little off the plant's start."""
     for plant_name in registry.names("plant"):
-        plant = _example("plant", plant_name)
+        plant = registry.build_example("plant", plant_name)
         try:
-            ctrl = _example("controller", name, plant, 1e-3)
+            ctrl = registry.build_example("controller", name, plant, 1e-3)
         except FieldError:
             continue
         n = plant.n_tracked

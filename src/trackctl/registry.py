@@ -75,6 +75,13 @@ def lookup(kind: str, name: str) -> type[ComponentConfig]:
         ) from None
 
 
+def build_example(kind: str, name: str, *args):
+    """The component ``(kind, name)`` built from its config's ``example`` with ``args``
+    (a controller's model and sample time, a stage's plant and sample time)."""
+    cls = lookup(kind, name)
+    return cls.model_validate({"kind": name, **cls.example}).build(*args)
+
+
 def _load_all() -> None:
     """Import the component packages so that their decorators have run."""
     import trackctl.actuation  # noqa: F401

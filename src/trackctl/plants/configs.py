@@ -13,7 +13,7 @@ from trackctl.errors import FieldError
 from trackctl.plants.flexible_rp import FlexibleRP
 from trackctl.plants.planar2 import Planar2
 from trackctl.plants.serial import URDF_DIR, SerialArm
-from trackctl.plants.urdf import URDFError
+from trackctl.plants.urdf import URDFError, read_chain
 from trackctl.registry import ComponentConfig, register
 from trackctl.scenarios.units import Acceleration, Angle, Dampings, Inertia, Length, Mass
 
@@ -108,12 +108,12 @@ class SerialConfig(ComponentConfig):
             bundled = ", ".join(sorted(p.stem for p in URDF_DIR.glob("*.urdf")))
             raise FieldError("urdf", f"no bundled robot or file {self.urdf!r} (bundled: {bundled})")
         try:
-            arm = SerialArm.from_urdf(path)
+            chain = read_chain(path)
         except URDFError as exc:
             raise FieldError("urdf", str(exc)) from None
-        n = arm.n_dof
-        return SerialArm.from_urdf(
-            path,
+        n = len(chain.names)
+        return SerialArm.from_chain(
+            chain,
             payload_mass=self.payload_mass,
             payload_com=self.payload_com,
             payload_inertia=self.payload_inertia,

@@ -44,7 +44,7 @@ import numpy as np
 from trackctl.core.params import param
 from trackctl.core.types import Reference
 from trackctl.plants.manipulator import state_on_reference
-from trackctl.plants.urdf import read_chain
+from trackctl.plants.urdf import Chain, read_chain
 
 URDF_DIR = Path(__file__).parent / "urdf"
 """Bundled robot descriptions (``ur5.urdf``)."""
@@ -159,7 +159,11 @@ class SerialArm(eqx.Module):
     @classmethod
     def from_urdf(cls, path: str | Path, **params) -> SerialArm:
         """The arm described by a URDF file; ``params`` set payload, gravity, friction."""
-        chain = read_chain(Path(path))
+        return cls.from_chain(read_chain(Path(path)), **params)
+
+    @classmethod
+    def from_chain(cls, chain: Chain, **params) -> SerialArm:
+        """The arm of a parsed ``Chain``; ``params`` as in ``from_urdf``."""
         n = len(chain.names)
         return cls(
             rot=chain.rot,
@@ -330,17 +334,8 @@ class SerialArm(eqx.Module):
             qdd.append(qdd_i)
         return jnp.stack(qdd)
 
-    def forward_kinematics(self, q) -> tuple[jax.Array, jax.Array]:
-        """Flange pose in the base frame: rotation (3, 3) and position (3,) (m)."""
-        rot, pos = jnp.eye(3), jnp.zeros(3)
-        for e, r in self._joint_transforms(q):
-            pos = pos + _mv(rot, r)
-            rot = _mm(rot, e.T)
-        return _mm(rot, self.flange_rot), pos + _mv(rot, self.flange_trans)
-
-    def jacobian(self, q) -> jax.Array:
-        """Geometric Jacobian (6, n) of the flange, in base-frame axes: rows 0–2 the linear
-        velocity of the flange origin, rows 3–5 the angular velocity."""
+    def _frames(self, q):
+        """Each joint's axis and origin in the base frame, and the flange pose."""
         rot, pos = jnp.eye(3), jnp.zeros(3)
         axes, origins = [], []
         for i, (e, r) in enumerate(self._joint_transforms(q)):
@@ -348,11 +343,20 @@ class SerialArm(eqx.Module):
             rot = _mm(rot, e.T)
             axes.append(_mv(rot, self.axis[i]))
             origins.append(pos)
-        _, tip = self.forward_kinematics(q)
+        return axes, origins, _mm(rot, self.flange_rot), pos + _mv(rot, self.flange_trans)
+
+    def forward_kinematics(self, q) -> tuple[jax.Array, jax.Array]:
+        """Flange pose in the base frame: rotation (3, 3) and position (3,) (m)."""
+        _, _, rot, pos = self._frames(q)
+        return rot, pos
+
+    def jacobian(self, q) -> jax.Array:
+        """Geometric Jacobian (6, n) of the flange, in base-frame axes: rows 0–2 the linear
+        velocity of the flange origin, rows 3–5 the angular velocity."""
+        axes, origins, _, tip = self._frames(q)
         cols = []
-        for i in range(self.n_dof):
-            z = axes[i]
-            linear = jnp.where(self.prismatic[i] > 0.5, z, jnp.cross(z, tip - origins[i]))
+        for i, (z, origin) in enumerate(zip(axes, origins, strict=True)):
+            linear = jnp.where(self.prismatic[i] > 0.5, z, jnp.cross(z, tip - origin))
             angular = (1.0 - self.prismatic[i]) * z
             cols.append(jnp.concatenate([linear, angular]))
         return jnp.stack(cols, 1)
