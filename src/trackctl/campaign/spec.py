@@ -42,7 +42,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from trackctl.errors import ScenarioError
 from trackctl.scenarios import find
-from trackctl.scenarios.load import apply_overrides, read_toml, set_value, validate, validate_table
+from trackctl.scenarios.load import read_toml, set_value, validate, validate_table
 from trackctl.scenarios.schema import MAX_SEED, Scenario
 
 
@@ -274,7 +274,7 @@ def load(path: Path, scenario_name: str | None = None) -> Campaign:
     name = scenario_name or spec.campaign.scenario
     scenario_path = _scenario_file(name, path)
     try:
-        base = apply_overrides(read_toml(scenario_path), [])
+        base = read_toml(scenario_path)
         for key, value in spec.set.items():
             set_value(base, key.split("."), value, f"{source}: set.{key}")
     except ValueError as exc:

@@ -449,12 +449,11 @@ def problem_for(
         For a controller the scenario does not have, or no parameter.
     """
     from trackctl.campaign import spec
-    from trackctl.scenarios import find
-    from trackctl.scenarios.load import apply_overrides, read_toml
+    from trackctl.scenarios import find, load
 
     path = find(scenario_name)
-    raw = apply_overrides(read_toml(path), list(overrides or []))
-    scenario = validate(raw, path.name + "".join(f" --set {o}" for o in overrides or []))
+    scenario = load(path, list(overrides or []))
+    raw = scenario.resolved
     if controller not in scenario.controllers:
         raise TuneError(
             f"{path.name}: no controller {controller!r}; it has {', '.join(scenario.controllers)}"
