@@ -29,6 +29,7 @@ noise (paired draws, common random numbers).
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import itertools
 import json
@@ -165,7 +166,7 @@ class Campaign:
 
 def with_values(raw: dict[str, Any], values: dict[str, Any], label: str) -> dict[str, Any]:
     """A copy of ``raw`` with dotted keys set to values (structured, not TOML text)."""
-    out = json.loads(json.dumps(raw))
+    out = copy.deepcopy(raw)
     for key, value in values.items():
         set_value(out, key.split("."), value, label)
     return out

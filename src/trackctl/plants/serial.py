@@ -43,16 +43,11 @@ import numpy as np
 
 from trackctl.core.params import param
 from trackctl.core.types import Reference
-from trackctl.plants.manipulator import state_on_reference
+from trackctl.plants.manipulator import matvec, state_on_reference
 from trackctl.plants.urdf import Chain, read_chain
 
 URDF_DIR = Path(__file__).parent / "urdf"
 """Bundled robot descriptions (``ur5.urdf``)."""
-
-
-def _mv(a: jax.Array, v: jax.Array) -> jax.Array:
-    """``a @ v`` for a 3×3 matrix, as multiply-sum."""
-    return (a * v[None, :]).sum(-1)
 
 
 def _mtv(a: jax.Array, v: jax.Array) -> jax.Array:
@@ -61,18 +56,12 @@ def _mtv(a: jax.Array, v: jax.Array) -> jax.Array:
 
 
 def _mm(a: jax.Array, b: jax.Array) -> jax.Array:
-    return (a[:, :, None] * b[None, :, :]).sum(1)
-
-
-def _mv6(a: jax.Array, v: jax.Array) -> jax.Array:
-    return (a * v[None, :]).sum(-1)
-
-
-def _mm6(a: jax.Array, b: jax.Array) -> jax.Array:
+    """``a @ b`` for small square matrices, as multiply-sum."""
     return (a[:, :, None] * b[None, :, :]).sum(1)
 
 
 def _skew(v: jax.Array) -> jax.Array:
+    """``[v]×``: the matrix of ``v × ·``."""
     return jnp.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
@@ -106,7 +95,7 @@ def _cross_force(v: jax.Array, f: jax.Array) -> jax.Array:
 
 def _rotation(axis: jax.Array, angle: jax.Array) -> jax.Array:
     """Rodrigues: rotation by ``angle`` about the unit ``axis``."""
-    k = jnp.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    k = _skew(axis)
     return jnp.eye(3) + jnp.sin(angle) * k + (1.0 - jnp.cos(angle)) * _mm(k, k)
 
 
@@ -202,7 +191,7 @@ class SerialArm(eqx.Module):
     def _bodies(self):
         """Body inertias with the payload added to the last one."""
         m_p, c_p, i_p = self.payload_mass, self.payload_com, self.payload_inertia
-        c = _mv(self.flange_rot, c_p) + self.flange_trans
+        c = matvec(self.flange_rot, c_p) + self.flange_trans
         i_here = _mm(_mm(self.flange_rot, i_p), self.flange_rot.T) + m_p * (
             jnp.sum(c * c) * jnp.eye(3) - c[:, None] * c[None, :]
         )
@@ -217,7 +206,7 @@ class SerialArm(eqx.Module):
         for i in range(self.n_dof):
             motion = _rotation(self.axis[i], q[i] * (1.0 - self.prismatic[i]))
             placement = _mm(self.rot[i], motion)
-            r = self.trans[i] + self.prismatic[i] * q[i] * _mv(self.rot[i], self.axis[i])
+            r = self.trans[i] + self.prismatic[i] * q[i] * matvec(self.rot[i], self.axis[i])
             out.append((placement.T, r))
         return out
 
@@ -232,9 +221,9 @@ class SerialArm(eqx.Module):
         for i, (e, r) in enumerate(transforms):
             s = self.axis[i]
             rev = 1.0 - self.prismatic[i]
-            a = _mv(e, a + jnp.cross(wd, r) + jnp.cross(w, jnp.cross(w, r)))
-            w_in = _mv(e, w)
-            wd = _mv(e, wd) + rev * (s * qdd[i] + jnp.cross(w_in, s * qd[i]))
+            a = matvec(e, a + jnp.cross(wd, r) + jnp.cross(w, jnp.cross(w, r)))
+            w_in = matvec(e, w)
+            wd = matvec(e, wd) + rev * (s * qdd[i] + jnp.cross(w_in, s * qd[i]))
             w = w_in + rev * s * qd[i]
             a = a + self.prismatic[i] * (s * qdd[i] + 2.0 * jnp.cross(w, s * qd[i]))
             kin.append((w, wd, a))
@@ -245,7 +234,7 @@ class SerialArm(eqx.Module):
             w, wd, a = kin[i]
             h, io = first[i], inertia[i]
             f = mass[i] * a + jnp.cross(wd, h) + jnp.cross(w, jnp.cross(w, h))
-            n = _mv(io, wd) + jnp.cross(w, _mv(io, w)) + jnp.cross(h, a)
+            n = matvec(io, wd) + jnp.cross(w, matvec(io, w)) + jnp.cross(h, a)
             if i + 1 < self.n_dof:
                 e_next, r_next = transforms[i + 1]
                 f_back = _mtv(e_next, f_next)
@@ -303,10 +292,10 @@ class SerialArm(eqx.Module):
             x = _motion_transform(e, r)
             rev = 1.0 - self.prismatic[i]
             s_i = jnp.concatenate([rev * self.axis[i], self.prismatic[i] * self.axis[i]])
-            v = _mv6(x, v) + s_i * qd[i]
+            v = matvec(x, v) + s_i * qd[i]
             c = _cross_motion(v, s_i * qd[i])
             ia = _spatial_inertia(mass[i], first[i], inertia[i])
-            pa = _cross_force(v, _mv6(ia, v))
+            pa = _cross_force(v, matvec(ia, v))
             xs.append(x)
             ss.append(s_i)
             vs.append(v)
@@ -315,20 +304,20 @@ class SerialArm(eqx.Module):
             pas.append(pa)
         us, ds, uu = [None] * n, [None] * n, [None] * n
         for i in reversed(range(n)):
-            u_vec = _mv6(ias[i], ss[i])
+            u_vec = matvec(ias[i], ss[i])
             d = jnp.sum(ss[i] * u_vec)
             u = tau[i] - jnp.sum(ss[i] * pas[i])
             us[i], ds[i], uu[i] = u_vec, d, u
             if i > 0:
                 ia = ias[i] - u_vec[:, None] * u_vec[None, :] / d
-                pa = pas[i] + _mv6(ia, cs[i]) + u_vec * u / d
+                pa = pas[i] + matvec(ia, cs[i]) + u_vec * u / d
                 xt = xs[i].T
-                ias[i - 1] = ias[i - 1] + _mm6(_mm6(xt, ia), xs[i])
-                pas[i - 1] = pas[i - 1] + _mv6(xt, pa)
+                ias[i - 1] = ias[i - 1] + _mm(_mm(xt, ia), xs[i])
+                pas[i - 1] = pas[i - 1] + matvec(xt, pa)
         a = jnp.concatenate([jnp.zeros(3), -self.gravity])
         qdd = []
         for i in range(n):
-            a = _mv6(xs[i], a) + cs[i]
+            a = matvec(xs[i], a) + cs[i]
             qdd_i = (uu[i] - jnp.sum(us[i] * a)) / ds[i]
             a = a + ss[i] * qdd_i
             qdd.append(qdd_i)
@@ -339,11 +328,11 @@ class SerialArm(eqx.Module):
         rot, pos = jnp.eye(3), jnp.zeros(3)
         axes, origins = [], []
         for i, (e, r) in enumerate(self._joint_transforms(q)):
-            pos = pos + _mv(rot, r)
+            pos = pos + matvec(rot, r)
             rot = _mm(rot, e.T)
-            axes.append(_mv(rot, self.axis[i]))
+            axes.append(matvec(rot, self.axis[i]))
             origins.append(pos)
-        return axes, origins, _mm(rot, self.flange_rot), pos + _mv(rot, self.flange_trans)
+        return axes, origins, _mm(rot, self.flange_rot), pos + matvec(rot, self.flange_trans)
 
     def forward_kinematics(self, q) -> tuple[jax.Array, jax.Array]:
         """Flange pose in the base frame: rotation (3, 3) and position (3,) (m)."""
