@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 
 class FieldError(ValueError):
     """A config value that passed type validation but does not fit where it is used.
@@ -39,3 +42,15 @@ class ScenarioError(ValueError):
         self.source = source
         self.key = key
         self.message = message
+
+
+@contextmanager
+def scenario_errors(source: str, key: str = "") -> Iterator[None]:
+    """Turn a plain ``ValueError`` raised inside into a ``ScenarioError`` naming ``source``
+    and ``key``; a ``ScenarioError`` passes through as it is."""
+    try:
+        yield
+    except ScenarioError:
+        raise
+    except ValueError as exc:
+        raise ScenarioError(source, key, str(exc)) from None

@@ -26,7 +26,7 @@ import numpy as np
 from trackctl.core import metric_sums
 from trackctl.core.integrators import steps_per_period, whole_periods
 from trackctl.core.simulate import closed_loop
-from trackctl.errors import ScenarioError
+from trackctl.errors import scenario_errors
 from trackctl.metrics import METRIC_KEYS, with_channels
 from trackctl.scenarios.build import build
 from trackctl.scenarios.load import validate
@@ -182,14 +182,10 @@ def evaluate(task: BatchTask) -> list[RunOutcome]:
     built = []
     for case in task.cases:
         label = f"{task.source} case {case.index}"
-        try:
+        with scenario_errors(label):
             scenario = validate(case.scenario, label)
             parts = build(scenario)
             built.append((case, scenario, parts, initial_state(parts)))
-        except ValueError as exc:
-            if isinstance(exc, ScenarioError):
-                raise
-            raise ScenarioError(label, "", str(exc)) from None
     outcomes: list[RunOutcome] = []
     for controller in task.controllers:
         groups: dict[tuple, list[int]] = {}

@@ -41,7 +41,7 @@ import numpy as np
 from annotated_types import Ge, Gt, Le
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from trackctl.errors import ScenarioError
+from trackctl.errors import ScenarioError, scenario_errors
 from trackctl.scenarios import find
 from trackctl.scenarios.load import read_toml, set_value, validate, validate_table
 from trackctl.scenarios.schema import MAX_SEED, Scenario
@@ -274,14 +274,10 @@ def load(path: Path, scenario_name: str | None = None) -> Campaign:
     assert isinstance(spec, CampaignFile)
     name = scenario_name or spec.campaign.scenario
     scenario_path = _scenario_file(name, path)
-    try:
+    with scenario_errors(source, "set"):
         base = read_toml(scenario_path)
         for key, value in spec.set.items():
             set_value(base, key.split("."), value, f"{source}: set.{key}")
-    except ValueError as exc:
-        if isinstance(exc, ScenarioError):
-            raise
-        raise ScenarioError(source, "set", str(exc)) from None
     scenario = validate(base, f"{source} ({scenario_path.name} with [set])")
     controllers = tuple(spec.campaign.controllers or scenario.controllers)
     unknown = [c for c in controllers if c not in scenario.controllers]
@@ -325,9 +321,5 @@ def check_cases(campaign: Campaign) -> None:
             continue
         seen.add(text)
         label = f"{campaign.path.name} case {case.index} {case.overrides}"
-        try:
+        with scenario_errors(label):
             validate(campaign.case_scenario(case), label)
-        except ValueError as exc:
-            if isinstance(exc, ScenarioError):
-                raise
-            raise ScenarioError(label, "", str(exc)) from None

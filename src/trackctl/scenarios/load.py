@@ -10,7 +10,7 @@ from typing import Any, cast
 from pydantic import BaseModel, ValidationError
 
 from trackctl import registry
-from trackctl.errors import ScenarioError
+from trackctl.errors import ScenarioError, scenario_errors
 from trackctl.scenarios.chain import ChainConfig
 from trackctl.scenarios.schema import Scenario, ScenarioFile
 
@@ -261,14 +261,10 @@ def load(path: Path, overrides: list[str] | None = None, set_file: Path | None =
     if set_file is not None:
         source += f" --set-file {set_file}"
     source += "".join(f" --set {o}" for o in overrides)
-    try:
+    with scenario_errors(path.name):
         raw = read_toml(path)
         if set_file is not None:
             for key, value in read_set_file(set_file).items():
                 set_value(raw, key.split("."), value, f"--set-file {set_file}: {key}")
         raw = apply_overrides(raw, overrides)
-    except ValueError as exc:
-        if isinstance(exc, ScenarioError):
-            raise
-        raise ScenarioError(path.name, "", str(exc)) from None
     return validate(raw, source)
