@@ -56,7 +56,7 @@ def evaluate(task: BatchTask) -> list[RunResult]:
     for case in task.cases:
         label = f"{task.source} case {case.index}"
         with scenario_errors(label):
-            plans.append(build(validate(case.scenario, label), memo))
+            plans.append(build(validate(case.scenario, label, sensitivity=False), memo))
     seeds = [case.seed for case in task.cases]
     indices = [case.index for case in task.cases]
     results = [
