@@ -6,6 +6,7 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
+JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
 DEMO_SCENARIOS := flexible-lag flexible-lag-serious flexible-lag-limited planar2-ctc \
 	planar2-sensing industrial-tdc-gain industrial-tdc-circle industrial-tdc-line \
@@ -24,7 +25,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/trackctl reproduce $(DEMO_SCENARIOS) --seeds 5 --out out/report
+	$(BIN)/trackctl reproduce $(DEMO_SCENARIOS) --seeds 5 --jobs $(JOBS) --out out/report
 
 chromium:
 	@command -v chromium >/dev/null 2>&1 || { \

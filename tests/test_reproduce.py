@@ -92,10 +92,10 @@ def test_claims_are_judged_and_shown(tmp_path):
 def test_a_failing_run_is_reported_and_the_others_are_kept(tmp_path, monkeypatch):
     real = reproduce_module.run_plan
 
-    def flaky(plan, seed, controllers=None, on_run=None):
+    def flaky(plan, seed, controllers=None, on_run=None, size=None):
         if controllers == ["pid"]:
             raise RuntimeError("solver blew up")
-        return real(plan, seed, controllers, on_run)
+        return real(plan, seed, controllers, on_run, size)
 
     monkeypatch.setattr(reproduce_module, "run_plan", flaky)
     out = tmp_path / "out"
@@ -143,3 +143,73 @@ def test_published_block_rejects_unknown_keys(tmp_path):
     path = short_scenario(tmp_path, "\n[published]\nsourse = 'typo'\n")
     with pytest.raises(ScenarioError, match="published.sourse"):
         scenarios.load(path)
+
+
+SENSITIVITY = """
+[[sensitivity]]
+key = "plant.payload"
+scale = [0.5, 2.0]
+reason = "for the test"
+"""
+
+
+def _store_rows(folder: Path) -> tuple[list, list, list]:
+    con = duckdb.connect(str(folder / "results.duckdb"), read_only=True)
+    runs = con.execute(
+        "SELECT scenario, controller, seed, status, diverged_at FROM runs "
+        "ORDER BY scenario, controller, seed, run_id"
+    ).fetchall()
+    metrics = con.execute(
+        "SELECT r.scenario, r.controller, m.key, m.channel, m.value FROM metrics m "
+        "JOIN runs r USING (run_id) ORDER BY 1, 2, 3, 4, 5"
+    ).fetchall()
+    links = con.execute(
+        "SELECT study, kind, key, value, seed FROM study_runs ORDER BY 1, 2, 3, 4, 5"
+    ).fetchall()
+    return runs, metrics, links
+
+
+def test_workers_record_and_judge_what_one_process_does(tmp_path):
+    """``jobs=2``: every run, metric and study link of ``jobs=1``, the studies in the order
+    given, the same verdicts, and no worker's store file left behind."""
+    first = short_scenario(tmp_path, CLAIMS + SENSITIVITY)
+    second = tmp_path / "second.toml"
+    second.write_text(first.read_text().replace('name = "planar2-ctc"', 'name = "second"', 1))
+    names = [str(second), str(first)]
+    serial, _ = reproduce_module.reproduce(names, tmp_path / "one")
+    parallel, report = reproduce_module.reproduce(names, tmp_path / "two", jobs=2)
+    assert [s.name for s in parallel] == ["second", "planar2-ctc"]
+    for a, b in zip(serial, parallel, strict=True):
+        assert [c.stated.holds for c in a.comparisons] == [c.stated.holds for c in b.comparisons]
+        assert [[v.verdict.holds for v in c.sensitivity] for c in a.comparisons] == [
+            [v.verdict.holds for v in c.sensitivity] for c in b.comparisons
+        ]
+    runs, metrics, links = _store_rows(tmp_path / "two")
+    assert (runs, metrics, links) == _store_rows(tmp_path / "one")
+    assert len(runs) == 2 * 3 * 3 and len(links) == 2 * 3 * 2
+    assert not list((tmp_path / "two").glob(".part-*"))
+    assert len(list((tmp_path / "two" / "traces").glob("*.parquet"))) == 6
+    assert "Study: second" in report.read_text()
+    _, alone = scenarios.run(scenarios.load(first))
+    for result, own in zip(serial[1].results, alone, strict=True):
+        for key, value in own.metrics_of().items():
+            assert result.metrics_of()[key] == pytest.approx(value, rel=1e-12, abs=1e-15), key
+
+
+def test_stated_seed_and_sensitivity_runs_share_one_compiled_loop(tmp_path, monkeypatch):
+    """With sensitivity runs to follow, each controller's stated run is padded to the
+    sensitivity chunk and recorded like it: one loop per controller is traced, not two."""
+    traced = []
+    real = reproduce_module.batch.loop_indices
+
+    def counting(inputs, key, timing, metrics, record=False):
+        traced.append(record)
+        return real(inputs, key, timing, metrics, record)
+
+    monkeypatch.setattr(reproduce_module.batch, "loop_indices", counting)
+    path = short_scenario(tmp_path, SENSITIVITY)
+    # a duration of its own: no loop compiled by another test can be reused
+    text = path.read_text().replace('duration = "1 s"', 'duration = "0.9 s"')
+    path.write_text(text.replace('final_window = "1 s"', 'final_window = "0.5 s"'))
+    reproduce_module.reproduce([str(path)], tmp_path / "o")
+    assert traced == [True, True, True]

@@ -180,6 +180,9 @@ def reproduce_studies(
     as_json: Annotated[
         bool, typer.Option("--json", help="Print one JSON object of the verdicts, nothing else.")
     ] = False,
+    jobs: Annotated[
+        int, typer.Option(help="Scenarios reproduced at once, each in its own process.")
+    ] = 1,
 ) -> None:
     """Rerun studies, test each verdict against its assumptions, record every run, report."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
@@ -191,6 +194,8 @@ def reproduce_studies(
 
     if seeds < 1:
         _fail("--seeds must be at least 1")
+    if jobs < 1:
+        _fail("--jobs must be at least 1")
     selected = list(names or []) or paper_scenarios()
     if not selected:
         _fail("no paper scenario has landed yet; name scenarios to reproduce (trackctl list)")
@@ -213,7 +218,7 @@ def reproduce_studies(
         def on_event(message: str) -> None:
             progress.update(task, advance=1, description=escape(message))
 
-        studies, report = reproduce(selected, out, on_event, seeds=seeds, retune=retune)
+        studies, report = reproduce(selected, out, on_event, seeds=seeds, retune=retune, jobs=jobs)
     summary = to_json(studies)
     failures = [f for s in studies for f in s.failures]
     for failure in failures:

@@ -37,7 +37,7 @@ from trackctl.core.plan import Plan
 from trackctl.core.result import RunResult
 from trackctl.scenarios.load import sensitivity_cases
 from trackctl.scenarios.registry import ControllerTable
-from trackctl.scenarios.runs import check_recorded_size, run_plan
+from trackctl.scenarios.runs import MEMORY_LIMIT, check_recorded_size, recorded_bytes, run_plan
 from trackctl.scenarios.schema import Scenario
 from trackctl.verdicts import (
     Comparison,
@@ -181,7 +181,13 @@ def _seed_verdicts(
     if not plan.stochastic or seeds <= 1:
         return
     on_event(f"{scenario.name}: {seeds} seeds")
-    runs = [batch.run([plan] * seeds, c, list(range(seeds))) for c in plan.controllers]
+    record = _shared_chunk(scenario, plan, seeds) is not None
+    runs = [
+        batch.run(
+            [plan] * seeds, c, list(range(seeds)), size=_chunk(seeds), record=record, traces=False
+        )
+        for c in plan.controllers
+    ]
     cases = [("seed", s, scenario) for s in range(seeds)]
     _record_all(store, scenario.name, "seed", cases, runs)
     study.seeds = seeds
@@ -192,8 +198,31 @@ def _seed_verdicts(
             comparison.seeds.append(verdict)
 
 
+def _chunk(seeds: int) -> int:
+    """Runs per vmapped chunk of the seed and sensitivity runs: the seed count (8 without
+    seed runs). A chunk is padded to this size, so small chunks waste little.
+    """
+    return seeds if seeds > 1 else 8
+
+
+def _shared_chunk(scenario: Scenario, plan: Plan, seeds: int) -> int | None:
+    """The chunk size of the stated runs when seed or sensitivity runs follow, else None.
+
+    Compiling a closed loop costs far more than running it here, so each controller's
+    stated run, seed runs and sensitivity runs (where a value changes only numbers) are
+    one compiled loop: a recorded chunk of ``_chunk(seeds)`` runs, the stated run padded to
+    it and the others' traces dropped. Chunks whose traces would pass the memory limit
+    keep the unrecorded loop for the seed and sensitivity runs.
+    """
+    follows = (plan.stochastic and seeds > 1) or bool(scenario.sensitivity)
+    size = _chunk(seeds)
+    if not follows or size * recorded_bytes(plan) > MEMORY_LIMIT:
+        return None
+    return size
+
+
 def _sensitivity_verdicts(
-    study: Study, store: results_store.Store, on_event: Callable[[str], None]
+    study: Study, store: results_store.Store, seeds: int, on_event: Callable[[str], None]
 ) -> None:
     assert study.scenario is not None and study.plan is not None
     scenario = study.scenario
@@ -203,8 +232,12 @@ def _sensitivity_verdicts(
     on_event(f"{scenario.name}: {len(cases)} sensitivity cases")
     memo: dict = {}
     plans = [scenarios.build(case, memo) for _, _, case in cases]
-    seeds = [scenario.seed] * len(plans)
-    runs = [batch.run(plans, c, seeds, size=16) for c in study.plan.controllers]
+    run_seeds = [scenario.seed] * len(plans)
+    record = _shared_chunk(scenario, study.plan, seeds) is not None
+    runs = [
+        batch.run(plans, c, run_seeds, size=_chunk(seeds), record=record, traces=False)
+        for c in study.plan.controllers
+    ]
     _record_all(store, scenario.name, "sensitivity", cases, runs)
     for i, (key, value, _) in enumerate(cases):
         status, metrics = _by_controller(runs, i)
@@ -297,9 +330,10 @@ def reproduce_one(
         return study
     study.name, study.scenario, study.plan = scenario.name, scenario, plan
     study.seed, study.stochastic = scenario.seed, plan.stochastic
+    shared = _shared_chunk(scenario, plan, seeds)
     for controller in plan.controllers:
         try:
-            (result,) = run_plan(plan, scenario.seed, [controller])
+            (result,) = run_plan(plan, scenario.seed, [controller], size=shared)
             study.run_ids[controller] = store.record(scenario, result)
         except Exception as exc:
             study.failures.append(_failure(f"{controller} failed", exc))
@@ -330,7 +364,7 @@ def reproduce_one(
         )
     for step, what in (
         (lambda: _seed_verdicts(study, store, seeds, on_event), "the seed runs"),
-        (lambda: _sensitivity_verdicts(study, store, on_event), "the sensitivity runs"),
+        (lambda: _sensitivity_verdicts(study, store, seeds, on_event), "the sensitivity runs"),
         (lambda: _retune(study, scenarios.find(name), on_event) if retune else None, "retuning"),
     ):
         try:
@@ -350,6 +384,7 @@ def reproduce(
     on_event: Callable[[str], None] = lambda _: None,
     seeds: int = 1,
     retune: bool = False,
+    jobs: int = 1,
 ) -> tuple[list[Study], Path]:
     """Reproduce ``names`` (default: every paper scenario) into ``out_dir``.
 
@@ -363,6 +398,10 @@ def reproduce(
         Run seeds ``0 … seeds−1`` of each stochastic scenario's claims.
     retune : bool
         Rerun each tuned baseline's tuning and check its committed gains.
+    jobs : int
+        Scenarios reproduced at once, each in its own process (1: all in this one). A worker
+        records into a store file of its own beside ``results.duckdb``, moved into it when
+        the scenario is done; the studies come back in the order of ``names``.
 
     Returns
     -------
@@ -375,11 +414,67 @@ def reproduce(
     out_dir.mkdir(parents=True, exist_ok=True)
     names = paper_scenarios() if not names else names
     with results_store.open(out_dir / "results.duckdb") as store:
-        studies = [
-            reproduce_one(name, store, out_dir, on_event, seeds=seeds, retune=retune)
-            for name in names
-        ]
+        if jobs <= 1 or len(names) <= 1:
+            studies = [
+                reproduce_one(name, store, out_dir, on_event, seeds=seeds, retune=retune)
+                for name in names
+            ]
+        else:
+            studies = _reproduce_in_workers(names, store, out_dir, on_event, seeds, retune, jobs)
     return studies, write_report(studies, out_dir / "report.html")
+
+
+def _reproduce_in_workers(
+    names: list[str],
+    store: results_store.Store,
+    out_dir: Path,
+    on_event: Callable[[str], None],
+    seeds: int,
+    retune: bool,
+    jobs: int,
+) -> list[Study]:
+    """``reproduce_one`` of each name in ``jobs`` worker processes (spawned: a forked child
+    would inherit JAX's threads mid-flight); each finished part is moved into ``store``.
+    """
+    import concurrent.futures
+    import multiprocessing
+
+    studies: dict[int, Study] = {}
+    context = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(jobs, mp_context=context) as pool:
+        futures = {
+            pool.submit(_reproduce_part, name, out_dir, seeds, retune): i
+            for i, name in enumerate(names)
+        }
+        for future in concurrent.futures.as_completed(futures):
+            i = futures[future]
+            try:
+                study, part, events = future.result()
+                store.absorb(part)
+            except Exception as exc:  # a lost worker is one study's failure, not the run's
+                label = Path(names[i]).stem if names[i].endswith(".toml") else names[i]
+                study = Study(name=label, failures=[_failure(f"{label}'s worker failed", exc)])
+                events = [f"{label}: failed"]
+            for event in events:
+                on_event(event)
+            studies[i] = study
+    return [studies[i] for i in range(len(names))]
+
+
+def _reproduce_part(
+    name: str, out_dir: Path, seeds: int, retune: bool
+) -> tuple[Study, Path, list[str]]:
+    """One worker's scenario: its study, the store file it recorded into, its progress."""
+    import uuid
+
+    from trackctl import jax_cache
+
+    jax_cache.enable()
+    events: list[str] = []
+    part = out_dir / f".part-{uuid.uuid4().hex}.duckdb"
+    with results_store.open(part) as store:
+        study = reproduce_one(name, store, out_dir, events.append, seeds=seeds, retune=retune)
+    return study, part, events
 
 
 def to_json(studies: list[Study]) -> dict[str, Any]:

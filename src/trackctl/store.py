@@ -67,6 +67,8 @@ CREATE TABLE IF NOT EXISTS study_runs (
     run_id VARCHAR NOT NULL
 );
 """
+SCHEMA_TABLES = ("runs", "metrics", "study_runs")
+"""The tables ``SCHEMA`` creates in every store."""
 
 
 def config_json(config: dict[str, Any]) -> str:
@@ -194,6 +196,25 @@ class Store:
             "INSERT INTO study_runs VALUES (?, ?, ?, ?, ?, ?)",
             [study, kind, key, json.dumps(value), seed, run_id],
         )
+
+    def absorb(self, part: Path) -> None:
+        """Move every row of the store file ``part`` (written beside this one, so its traces
+        are already in ``traces_dir``) into this store, in one transaction; then delete
+        ``part``. A failed insert leaves this store as it was and ``part`` in place.
+        """
+        con = self.connection
+        con.execute(f"ATTACH '{part}' AS part (READ_ONLY)")
+        try:
+            con.execute("BEGIN TRANSACTION")
+            for table in SCHEMA_TABLES:
+                con.execute(f"INSERT INTO {table} SELECT * FROM part.{table}")
+            con.execute("COMMIT")
+        except BaseException:
+            rollback(con)
+            raise
+        finally:
+            con.execute("DETACH part")
+        part.unlink()
 
     def runs(self) -> pd.DataFrame:
         """All runs, oldest first."""

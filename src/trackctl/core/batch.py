@@ -103,6 +103,7 @@ def run(
     record: bool = False,
     size: int | None = None,
     cases: Sequence[int] | None = None,
+    traces: bool = True,
 ) -> RunResult:
     """Run ``controller`` of every plan, plan ``i`` with run seed ``seeds[i]``.
 
@@ -119,6 +120,10 @@ def run(
         Runs per vmapped chunk (default: all of a group at once).
     cases : sequence of int, optional
         Case indices to carry into the result (default ``0 … B−1``).
+    traces : bool
+        With ``record``, keep each run's trace (default). Without, a recorded loop gives
+        only its indices: the same compiled loop as a recorded run of the same chunk size,
+        so that runs whose traces nobody reads can share its compilation.
 
     Returns
     -------
@@ -136,7 +141,7 @@ def run(
     composite: dict[str, np.ndarray] = {}
     per_channel: dict[str, dict[str, np.ndarray]] = {}
     lists: dict[str, np.ndarray] = {}
-    traces: list[Any] = [None] * n
+    kept: list[Any] = [None] * n
     for members in groups.values():
         first = plans[members[0]]
         chunk_size = len(members) if size is None else size
@@ -160,10 +165,10 @@ def run(
                     ]
             for key, value in indices.lists.items():
                 lists.setdefault(key, np.zeros((n, value.shape[-1])))[rows] = value[: len(chunk)]
-            if record:
+            if record and traces:
                 for j, m in enumerate(chunk):
                     one = jax.tree_util.tree_map(lambda a, j=j: a[j], samples)
-                    traces[m] = to_trace(
+                    kept[m] = to_trace(
                         one, float(div[j]), plans[m].plant, plans[m].timing.sample_time
                     )
     names, units = channel_labels(plans[0].plant)
@@ -178,7 +183,7 @@ def run(
         lists=lists,
         channel_names=names,
         channel_units=units,
-        traces=tuple(traces) if record else None,
+        traces=tuple(kept) if record and traces else None,
         wall_time=(time.perf_counter() - start) / max(n, 1),
         cases=tuple(range(n)) if cases is None else tuple(int(c) for c in cases),
     )

@@ -58,11 +58,16 @@ def run_plan(
     seed: int,
     controllers: list[str] | None = None,
     on_run: Callable[[RunResult], None] | None = None,
+    size: int | None = None,
 ) -> list[RunResult]:
-    """Run ``controllers`` of ``plan`` (default: all) with ``seed``, recorded."""
+    """Run ``controllers`` of ``plan`` (default: all) with ``seed``, recorded.
+
+    ``size`` pads the run to a vmapped chunk of that many (copies, discarded), so that it
+    reuses the compiled loop of recorded chunks of that size (``reproduce``'s seed runs).
+    """
     results = []
     for name in controllers or list(plan.controllers):
-        result = batch.run([plan], name, [seed], record=True)
+        result = batch.run([plan], name, [seed], record=True, size=size)
         results.append(result)
         if on_run is not None:
             on_run(result)
