@@ -19,6 +19,7 @@ from trackctl.core.channels import select, spread
 from trackctl.core.integrators import whole_periods
 from trackctl.core.vectors import per_channel
 from trackctl.errors import FieldError
+from trackctl.plants.pkm import IncrementalEncoder
 from trackctl.scenarios.registry import ComponentTable, register
 from trackctl.scenarios.units import Angle, Angles, AngularFrequency, Time
 from trackctl.sensing.lag import StochasticLag
@@ -32,6 +33,34 @@ NonNegative = Annotated[float, Ge(0)]
 
 def _positions(plant: Any) -> range:
     return range(int(plant.n_tracked))
+
+
+@register("sensor", "incremental_encoder")
+class IncrementalEncoderTable(ComponentTable):
+    """``IncrementalEncoder`` (the four-chain PKMs' motor encoders): ``counts_per_revolution``
+    per channel (one value or one per channel), ``random_phase`` (true: the count edges' phase
+    drawn once per run within one count; false: the plain quantizer). ``channels`` defaults
+    to the tracked positions.
+    """
+
+    kind: Literal["incremental_encoder"] = "incremental_encoder"
+    counts_per_revolution: Annotated[int, Gt(0)] | list[Annotated[int, Gt(0)]]
+    random_phase: bool = True
+    channels: Channels = None
+
+    example = {"counts_per_revolution": 20000}
+
+    def build(self, plant: Any, sample_time: float) -> IncrementalEncoder:
+        """The sensor stage this table describes."""
+        chosen = select(self.channels, int(plant.n_output), _positions(plant))
+        counts = per_channel(
+            "counts_per_revolution",
+            np.asarray(self.counts_per_revolution, dtype=float).tolist(),
+            len(chosen),
+        )
+        step = spread("counts_per_revolution", list(2 * math.pi / counts), chosen,
+                      int(plant.n_output))  # fmt: skip
+        return IncrementalEncoder(resolution=step, random_phase=self.random_phase)
 
 
 @register("sensor", "quantizer")
