@@ -16,21 +16,29 @@ Per joint, with the combined error ``r = (q̇ − q̇_d) + Λ (q − q_d)`` (eq.
 
 Discretisation (004 runs at 10 kHz and does not say how): ``C(s)`` exactly (zero-order
 hold); the predictor either by forward Euler over the control period (``"euler"``, the
-literal reading) or exactly (``"exact"``): with ``r``, ``τ_ad`` and ``η̂`` held over the
-period, eq. 12 is the scalar linear system ``r̂̇ = a r̂ + K r + b (τ_ad − η̂)`` per joint with
-``a = b A_m − K``, whose zero-order hold is
+literal reading) or by its zero-order hold (``"zoh_predictor"``): with ``r``, ``τ_ad`` and
+``η̂`` held over the period, eq. 12 is the scalar linear system
+``r̂̇ = a r̂ + K r + b (τ_ad − η̂)`` per joint with ``a = b A_m − K``, whose exact
+discretisation is
 
     r̂⁺ = e^(aT) r̂ + (e^(aT) − 1)/a · (K r + b (τ_ad − η̂)).
 
 With ``A_m − K = −6006 /s`` and ``T = 0.1 ms`` Euler's factor is ``1 + aT = 0.399`` against
-the exact ``e^(aT) = 0.549``. The adaptation laws integrate a held input, for which Euler is
-the zero-order hold already. A forward-Euler step with ``Γ T = 100`` can step past the
-projection's sphere, so each estimate is also clipped to its bound after the step: the
-discrete form of "the estimates never exceed their bounds".
+the exact ``e^(aT) = 0.549``. Only the predictor is exact: the coupled system is not. The
+adaptation laws (eqs. 13–14) are still stepped by forward Euler from the period's start
+(their right-hand side, ``r̃`` and ``‖r_t‖``, is evaluated once per period and held), and
+``η̂`` is held over the period although ``θ̂`` and ``σ̂`` move within it. A forward-Euler step
+with ``Γ T = 100`` can step past the projection's sphere, so each estimate is also clipped
+to its bound after the step: the discrete form of "the estimates never exceed their
+bounds".
 
 ``input_gain`` ``b`` (ours, default 1 as 004's eqs. 8 and 12 have it): the predictor's gain
 on the control, ``r̂̇ = b (A_m r̂ + τ_ad − η̂) − K r̃``; ``b = 1/M̂_ii`` is the gain the joint
 dynamics ``M q̈ + N = τ`` give ``ṙ``. It exists to test whether 004's unit gain limits L1.
+With it the reference model is ``ṙ = b A_m r``, whose Lyapunov solution is
+``P_b = −1/(2 b A_m)``, and Hovakimyan & Cao's adaptation gradient is ``P_b b r̃ = P r̃`` with
+``P = −1/(2A_m)``: the laws below, which use ``P``, are already the consistent ones for any
+``b``; only ``Γ`` stays Table II's.
 """
 
 from __future__ import annotations
@@ -103,7 +111,8 @@ class L1Adaptive(eqx.Module):
     adapt : bool
         Whether the estimates adapt (static; False freezes them, for tests).
     exact : bool
-        Predictor discretisation (static): zero-order hold (True) or forward Euler (False).
+        Predictor discretisation (static): zero-order hold of eq. 12 alone (True) or
+        forward Euler (False); the adaptation laws are forward Euler either way.
     input_gain : jax.Array, shape (n,) or ()
         ``b`` of the predictor (rad/s² per N·m; 1 in 004).
     sample_time : jax.Array
@@ -153,7 +162,8 @@ class L1Adaptive(eqx.Module):
         A_m (1/s, negative), predictor gain ``k`` (1/s), projection bounds ``theta_max`` and
         ``sigma_max``, adaptation gain ``gamma`` Γ, ``C(s)`` of ``filter_frequency`` ω
         (rad/s; None: C(s) = 1) and ``filter_damping`` ζ, projection ``tolerance`` ε,
-        predictor ``discretisation`` (``"euler"`` or ``"exact"``) and ``input_gain`` b.
+        predictor ``discretisation`` (``"euler"`` or ``"zoh_predictor"``: eq. 12 alone under a
+        zero-order hold) and ``input_gain`` b.
 
         ``P`` solves ``A_mᵀP + PA_m = −I`` (diagonal: ``P = −1/(2A_m)``) and ``C(s)`` is
         discretised exactly under a zero-order hold. Traceable in every number.
@@ -162,13 +172,13 @@ class L1Adaptive(eqx.Module):
         ------
         FieldError
             On ``am`` unless every entry is negative (A_m Hurwitz), on ``discretisation``
-            unless "euler" or "exact", on ``input_gain`` unless positive.
+            unless "euler" or "zoh_predictor", on ``input_gain`` unless positive.
         """
         am = jnp.asarray(am, dtype=jnp.float64)
         require("am", am < 0, "A_m must be Hurwitz: every diagonal entry negative")
-        if discretisation not in ("euler", "exact"):
+        if discretisation not in ("euler", "zoh_predictor"):
             raise FieldError(
-                "discretisation", f"expected 'euler' or 'exact', not {discretisation!r}"
+                "discretisation", f"expected 'euler' or 'zoh_predictor', not {discretisation!r}"
             )
         require("input_gain", jnp.asarray(input_gain) > 0, "must be positive")
         if filter_frequency is None:
@@ -193,7 +203,7 @@ class L1Adaptive(eqx.Module):
             input_gain=input_gain,
             filtered=filter_frequency is not None,
             adapt=adapt,
-            exact=discretisation == "exact",
+            exact=discretisation == "zoh_predictor",
         )
 
     def init(self, key: jax.Array) -> L1State:
