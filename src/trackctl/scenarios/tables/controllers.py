@@ -94,24 +94,33 @@ class PDGravityTable(ControllerTable):
 
 
 def _holding_torque(context: DesignContext) -> np.ndarray:
-    """The torque (N·m) that holds the true machine still at the reference's start: its
-    gravity there (friction is zero at rest); zero without a machine (conformance examples).
+    """The torque (N·m) the true machine needs to follow the reference at its start: its
+    inverse dynamics ``M(q_d) q̈_d + N(q_d, q̇_d)`` at ``t = 0`` (gravity, the friction of the
+    starting rate and the inertial terms), where the integrator of a machine that was
+    already servoing along the reference has settled.
+
+    Raises
+    ------
+    FieldError
+        On ``preload`` when the design context has no machine (the true plant) or the plant
+        has no inverse dynamics.
     """
-    q0 = np.asarray(context.trajectory.reference(0.0).pos)
     plant = getattr(context.machine, "plant", None)
     if plant is None:
-        return np.zeros_like(q0)
-    if not hasattr(plant, "gravity_torque"):
-        raise FieldError("preload", "hold needs a plant with a gravity model")
-    return np.asarray(plant.gravity_torque(q0))
+        raise FieldError("preload", "hold needs the machine (the true plant) to preload from")
+    if not hasattr(plant, "inverse_dynamics"):
+        raise FieldError("preload", "hold needs a plant with inverse dynamics")
+    ref = context.trajectory.reference(0.0)
+    return np.asarray(plant.inverse_dynamics(ref.pos, ref.vel, ref.acc))
 
 
 @register("controller", "pid")
 class PIDTable(ControllerTable):
     """``PID``: ``kp``, ``ki``, ``kd``; ``u_limit`` (N·m) and ``tracking_time`` (s) for
     anti-windup (``PID.design``'s rule of thumb when omitted); ``preload = "hold"`` starts
-    the integral at the machine's holding torque at the reference's start, where a PID
-    that held the machine still there settles (``"none"``: an empty integrator).
+    the integral at the torque the true machine needs on the reference's start (gravity,
+    friction and inertia there), where the integral of a PID that was already servoing
+    along it settles (``"none"``: an empty integrator, a cold start).
     """
 
     kind: Literal["pid"] = "pid"
@@ -141,8 +150,10 @@ class PIDTable(ControllerTable):
 @register("controller", "ctc")
 class CTCTable(ControllerTable):
     """``ComputedTorque``: ``kp`` (1/s²), ``kv`` (1/s), ``ki`` (1/s³, default 0);
-    ``preload = "hold"`` starts ``∫e`` where computed torque holding the machine still at
-    the reference's start settles, ``M̂ Ki ∫e = G − Ĝ`` (``"none"``: zero).
+    ``preload = "hold"`` starts ``∫e`` where computed torque that was already servoing
+    along the reference settles at its start, ``M̂ Ki ∫e = τ − τ̂`` with ``τ`` the true
+    machine's inverse dynamics there and ``τ̂`` the nominal model's (``"none"``: zero, a
+    cold start).
     """
 
     kind: Literal["ctc"] = "ctc"
@@ -158,10 +169,11 @@ class CTCTable(ControllerTable):
         """The design's inputs from this table (validated)."""
         out = _gains(context, kp=self.kp, kv=self.kv, ki=self.ki)
         if self.preload == "hold":
-            q0 = np.asarray(context.trajectory.reference(0.0).pos)
-            gap = _holding_torque(context) - np.asarray(context.model.gravity_torque(q0))
+            ref = context.trajectory.reference(0.0)
+            nominal = context.model.inverse_dynamics(ref.pos, ref.vel, ref.acc)
+            gap = _holding_torque(context) - np.asarray(nominal)
             ki = np.where(out["ki"] > 0, out["ki"], 1.0)
-            integral = np.linalg.solve(np.asarray(context.model.mass_matrix(q0)), gap) / ki
+            integral = np.linalg.solve(np.asarray(context.model.mass_matrix(ref.pos)), gap) / ki
             out["integral0"] = np.where(out["ki"] > 0, integral, 0.0)
         return out
 
@@ -588,7 +600,8 @@ class L1Table(ControllerTable):
     (rad/s) and ``filter_damping`` ζ of C(s) (no ``filter_frequency``: C(s) = 1),
     ``tolerance`` ε of the projection, ``adapt`` (false freezes the estimates at
     ``theta0``, ``sigma0``), ``discretisation`` of the predictor (``"euler"``: 004 read
-    literally; ``"exact"``: zero-order hold) and ``input_gain`` b of the predictor (1 as in
+    literally; ``"zoh_predictor"``: eq. 12 alone under a zero-order hold, the adaptation
+    laws still forward Euler) and ``input_gain`` b of the predictor (1 as in
     004, a number, or ``"nominal_inertia"``: ``1/M̂_ii`` of the nominal model at the
     reference's start).
     """
@@ -606,7 +619,7 @@ class L1Table(ControllerTable):
     adapt: bool = True
     theta0: float = 0.0
     sigma0: float = 0.0
-    discretisation: Literal["euler", "exact"] = "euler"
+    discretisation: Literal["euler", "zoh_predictor"] = "euler"
     input_gain: Annotated[float, Gt(0)] | Literal["nominal_inertia"] = 1.0
 
     example = {"lam": 650.0, "am": -6.0}
