@@ -66,10 +66,11 @@ def test_pfc_tracks_a_ramp_on_a_matched_double_integrator_without_lag():
     ctrl = PFC(model=Unit(), f=f, g=g, k0=k0, km=km, vx=vx, ku=ku, velocity_gain=70.0,
                sample_time=0.0015)  # fmt: skip
     state = ctrl.init(jax.random.key(0))
+    step = jax.jit(lambda s, o, r: ctrl.step(s, o, r))
     q, qd, T = jnp.zeros(1), jnp.zeros(1), 0.0015
     for k in range(400):
         ref = Reference(pos=jnp.array([0.1 * k * T]), vel=jnp.array([0.1]), acc=jnp.zeros(1))
-        state, w = ctrl.step(state, Measurement.exact(jnp.concatenate([q, qd])), ref)
+        state, w = step(state, Measurement.exact(jnp.concatenate([q, qd])), ref)
         q, qd = q + T * qd + 0.5 * T**2 * w, qd + T * w
     # q is the state after 400 periods, so it is compared with the ramp at t = 400 T
     assert abs(float(0.1 * 400 * T - q[0])) < 1e-9
