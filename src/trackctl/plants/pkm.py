@@ -34,7 +34,8 @@ with ``I`` the diagonal joint inertias (motor, lever and the forearm share) and
 ``M(q) q̈ + N(q, q̇) = Γ`` with ``M(q) = I + JᵀMJ`` and ``N = −JᵀM(J h + G)``, evaluated at
 the pose given by the forward model.
 
-**Joint friction** (not in 002's or 004's models; the machines had it): each motor joint
+**Joint friction** (not in 002's or 004's models; 004 calls its joints' friction negligible,
+002 says nothing, so it is a stated assumption of the scenarios): each motor joint
 has a smooth Coulomb plus viscous torque opposing its rate,
 
     τ_f = s (f_c tanh(q̇ / v_s) + f_v q̇)
