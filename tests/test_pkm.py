@@ -196,8 +196,7 @@ def test_encoder_phase_is_one_draw_within_a_count_and_reads_within_half_a_count(
     different phases), its reading is within r/2 of the angle (exact bound, 1e-15 slack) and
     a multiple of r away from the phase; without random_phase it is the plain quantizer."""
     from trackctl.core.types import Sample
-    from trackctl.plants.pkm import IncrementalEncoder
-    from trackctl.sensing.quantizer import Quantizer
+    from trackctl.sensing.quantizer import IncrementalEncoder, Quantizer
 
     r = 2 * np.pi / 20000
     res = jnp.array([r, r, r, r, 0.0, 0.0, 0.0, 0.0])

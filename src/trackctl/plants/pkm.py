@@ -44,14 +44,11 @@ with ``s`` the ``friction_scale`` a sweep varies. It enters as ``Γ − τ_f`` i
 dynamics and as part of ``N(q, q̇)`` in the joint-space model, so a nominal model with
 ``s = 0`` does not know it. Its power is ``−q̇ᵀτ_f ≤ 0``: it only dissipates.
 
-**Encoders** (``IncrementalEncoder``): both machines read their motors with incremental
-encoders (002 §2: "an incremental position encoder"; 004 §IV: 5000 pulses per revolution).
-The reading is the count, ``r·round((q − φ)/r) + φ``: a quantizer whose count edges sit at an
-unknown phase ``φ`` of the joint angle. Where the disc's edges fall relative to the joint's
-kinematic zero is set by how the disc was mounted and the machine homed, so ``φ`` is drawn
-once per run, uniform within one count; the reading is then in error by at most half a count
-(the calibration maps the index to the zero exactly), and the error's pattern along a motion
-depends on ``φ``. That is the only random element of the default sensing.
+**Encoders**: both machines read their motors with incremental encoders (002 §2: "an
+incremental position encoder"; 004 §IV: 5000 pulses per revolution), modelled by
+``trackctl.sensing.quantizer.IncrementalEncoder``: the count, with the count edges at a
+phase of the joint angle drawn once per run (the only random element of the default
+sensing).
 """
 
 from __future__ import annotations
@@ -62,8 +59,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from trackctl.core.params import Param, param
-from trackctl.core.types import Reference, Sample
-from trackctl.sensing.quantizer import round_straight_through
+from trackctl.core.types import Reference
 
 
 def _rz(theta: jax.Array) -> jax.Array:
@@ -297,37 +293,3 @@ class Delta4(eqx.Module):
     def gravity_torque(self, q: jax.Array) -> jax.Array:
         """Generalised gravity forces ``G(q)`` at rest (friction is zero at rest)."""
         return self.bias(q, jnp.zeros(4))
-
-
-class IncrementalEncoder(eqx.Module):
-    """Incremental encoder: ``y = r·round((q − φ)/r) + φ`` per channel, ``φ`` drawn once per
-    run uniform in ``[−r/2, r/2)`` (with ``random_phase`` false ``φ = 0``: ``Quantizer``).
-
-    Attributes
-    ----------
-    resolution : jax.Array, shape (m,)
-        One count per channel (rad); 0 leaves a channel unquantized.
-    random_phase : bool
-        Whether ``φ`` is drawn from the run key (static).
-    """
-
-    resolution: Param = param()
-    random_phase: bool = eqx.field(static=True, default=True)
-
-    def draws_random(self) -> bool:
-        """Whether a channel is quantized with a random phase (``RandomComponent``)."""
-        return self.random_phase and bool(np.any(np.asarray(self.resolution) > 0))
-
-    def init(self, key: jax.Array) -> jax.Array:
-        """The phase ``φ`` (``Sensor.init``)."""
-        if not self.random_phase:
-            return jnp.zeros_like(self.resolution)
-        u = jax.random.uniform(key, self.resolution.shape, minval=-0.5, maxval=0.5)
-        return u * self.resolution
-
-    def step(self, state: jax.Array, meas: Sample, t, key):
-        """Read one sample (``Sensor.step``); the phase is kept."""
-        r = self.resolution
-        safe = jnp.where(r > 0, r, 1.0)
-        counts = round_straight_through((meas.value - state) / safe)
-        return state, meas.replace(jnp.where(r > 0, safe * counts + state, meas.value))

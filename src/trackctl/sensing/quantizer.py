@@ -1,10 +1,11 @@
-"""Encoder quantization."""
+"""Encoder quantization: a plain quantizer and an incremental encoder with a random count phase."""
 
 from __future__ import annotations
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from trackctl.core.params import Param, param
 from trackctl.core.types import Sample
@@ -54,3 +55,42 @@ class Quantizer(eqx.Module):
         safe = jnp.where(r > 0, r, 1.0)
         value = jnp.where(r > 0, safe * round_straight_through(meas.value / safe), meas.value)
         return state, meas.replace(value)
+
+
+class IncrementalEncoder(eqx.Module):
+    """Incremental encoder: ``y = r·round((q − φ)/r) + φ`` per channel, ``φ`` drawn once per
+    run uniform in ``[−r/2, r/2)`` (with ``random_phase`` false ``φ = 0``: ``Quantizer``).
+
+    Where the disc's count edges fall against the joint's kinematic zero is set by how the
+    disc was mounted and the machine homed, so the phase is unknown and drawn per run; the
+    reading is in error by at most half a count, and the error's pattern along a motion
+    depends on ``φ`` (the H4's and VELOCE's motor encoders, 002 §2 and 004 §IV).
+
+    Attributes
+    ----------
+    resolution : jax.Array, shape (m,)
+        One count per channel (rad); 0 leaves a channel unquantized.
+    random_phase : bool
+        Whether ``φ`` is drawn from the run key (static).
+    """
+
+    resolution: Param = param()
+    random_phase: bool = eqx.field(static=True, default=True)
+
+    def draws_random(self) -> bool:
+        """Whether a channel is quantized with a random phase (``RandomComponent``)."""
+        return self.random_phase and bool(np.any(np.asarray(self.resolution) > 0))
+
+    def init(self, key: jax.Array) -> jax.Array:
+        """The phase ``φ`` (``Sensor.init``)."""
+        if not self.random_phase:
+            return jnp.zeros_like(self.resolution)
+        u = jax.random.uniform(key, self.resolution.shape, minval=-0.5, maxval=0.5)
+        return u * self.resolution
+
+    def step(self, state: jax.Array, meas: Sample, t, key):
+        """Read one sample (``Sensor.step``); the phase is kept."""
+        r = self.resolution
+        safe = jnp.where(r > 0, r, 1.0)
+        counts = round_straight_through((meas.value - state) / safe)
+        return state, meas.replace(jnp.where(r > 0, safe * counts + state, meas.value))

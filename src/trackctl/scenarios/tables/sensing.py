@@ -19,12 +19,11 @@ from trackctl.core.channels import select, spread
 from trackctl.core.integrators import whole_periods
 from trackctl.core.vectors import per_channel
 from trackctl.errors import FieldError
-from trackctl.plants.pkm import IncrementalEncoder
 from trackctl.scenarios.registry import ComponentTable, register
 from trackctl.scenarios.units import Angle, Angles, AngularFrequency, Time
 from trackctl.sensing.lag import StochasticLag
 from trackctl.sensing.noise import AR1Noise, WhiteNoise
-from trackctl.sensing.quantizer import Quantizer
+from trackctl.sensing.quantizer import IncrementalEncoder, Quantizer
 from trackctl.sensing.velocity import VelocityEstimator
 
 Channels = list[Annotated[int, Ge(0)]] | None
