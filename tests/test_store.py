@@ -71,3 +71,24 @@ def test_a_failing_record_leaves_nothing(tmp_path, result, monkeypatch):
         assert len(db.runs()) == 1, "the failed run left no row"
         assert len(db.metrics()) == recorded, "nor any metric"
         assert len(list(db.traces_dir.glob("*.parquet"))) == 1, "nor a trace file"
+
+
+def test_absorb_moves_every_row_of_a_part_and_removes_it(tmp_path, result):
+    """A worker's store file beside the main one: its runs, metrics and study links move in,
+    trace included, and the file is gone; the main store's own rows stay."""
+    scenario, runs = result
+    with store.open(tmp_path / ".part-x.duckdb") as part:
+        moved = part.record(scenario, runs["ctc"])
+        part.link("planar2-ctc", "seed", "seed", 0, 5, moved)
+        expected = (part.runs(), part.metrics(moved))
+    with store.open(tmp_path / "results.duckdb") as db:
+        kept = db.record(scenario, runs["pd"])
+        db.absorb(tmp_path / ".part-x.duckdb")
+        assert set(db.runs().run_id) == {kept, moved}
+        pd.testing.assert_frame_equal(
+            db.runs().set_index("run_id").loc[[moved]].reset_index(), expected[0]
+        )
+        pd.testing.assert_frame_equal(db.metrics(moved), expected[1])
+        assert db.connection.execute("SELECT run_id FROM study_runs").fetchall() == [(moved,)]
+        pd.testing.assert_frame_equal(db.trace(moved), runs["ctc"].trace().to_pandas())
+    assert not (tmp_path / ".part-x.duckdb").exists()

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import duckdb
 import numpy as np
 
 from trackctl import scenarios
@@ -401,7 +402,8 @@ def reproduce(
     jobs : int
         Scenarios reproduced at once, each in its own process (1: all in this one). A worker
         records into a store file of its own beside ``results.duckdb``, moved into it when
-        the scenario is done; the studies come back in the order of ``names``.
+        the scenario is done; the studies come back in the order of ``names``. The runs of
+        a stopped run's workers are moved in at the next start.
 
     Returns
     -------
@@ -414,6 +416,11 @@ def reproduce(
     out_dir.mkdir(parents=True, exist_ok=True)
     names = paper_scenarios() if not names else names
     with results_store.open(out_dir / "results.duckdb") as store:
+        for part in sorted(out_dir.glob(".part-*.duckdb")):  # a stopped run's workers' runs
+            try:
+                store.absorb(part)
+            except (duckdb.Error, results_store.StoreError) as exc:
+                on_event(f"{part.name}: left in place, could not be moved in ({exc})")
         if jobs <= 1 or len(names) <= 1:
             studies = [
                 reproduce_one(name, store, out_dir, on_event, seeds=seeds, retune=retune)
@@ -446,18 +453,22 @@ def _reproduce_in_workers(
             pool.submit(_reproduce_part, name, out_dir, seeds, retune): i
             for i, name in enumerate(names)
         }
-        for future in concurrent.futures.as_completed(futures):
-            i = futures[future]
-            try:
-                study, part, events = future.result()
-                store.absorb(part)
-            except Exception as exc:  # a lost worker is one study's failure, not the run's
-                label = Path(names[i]).stem if names[i].endswith(".toml") else names[i]
-                study = Study(name=label, failures=[_failure(f"{label}'s worker failed", exc)])
-                events = [f"{label}: failed"]
-            for event in events:
-                on_event(event)
-            studies[i] = study
+        try:
+            for future in concurrent.futures.as_completed(futures):
+                i = futures[future]
+                try:
+                    study, part, events = future.result()
+                    store.absorb(part)
+                except Exception as exc:  # a lost worker is one study's failure
+                    label = Path(names[i]).stem if names[i].endswith(".toml") else names[i]
+                    study = Study(name=label, failures=[_failure(f"{label}'s worker failed", exc)])
+                    events = [f"{label}: failed"]
+                for event in events:
+                    on_event(event)
+                studies[i] = study
+        except BaseException:  # interrupted: start no other scenario; the next run absorbs
+            pool.shutdown(wait=False, cancel_futures=True)  # what the workers recorded
+            raise
     return [studies[i] for i in range(len(names))]
 
 

@@ -215,6 +215,7 @@ class Store:
         finally:
             con.execute("DETACH part")
         part.unlink()
+        part.with_name(part.name + ".wal").unlink(missing_ok=True)
 
     def runs(self) -> pd.DataFrame:
         """All runs, oldest first."""
