@@ -131,3 +131,21 @@ def test_bench_quick_json_has_the_keys(tmp_path, monkeypatch):
     ):
         assert data["ratios"][key] > 0, key
     assert data["batch_arm_steps_per_s"]["serial6_ctc_256"]["arms"] == 32  # 256 without --quick
+
+
+def test_in_loop_step_time_is_the_step_compute_without_a_python_call():
+    """The in-loop figure of a PID step (a few flops) is a positive time below 50 µs, where
+    a call from Python costs about 12 µs on its own."""
+    import jax
+    import jax.numpy as jnp
+
+    from trackctl.bench import in_loop_step_us
+    from trackctl.core.types import Measurement, Reference
+    from trackctl.scenarios import build, load_named
+
+    plan = build(load_named("planar2-ctc", ["duration=0.1", "metrics.final_window=0.1"]))
+    pid = plan.controllers["pid"]
+    obs = Measurement.exact(jnp.array([0.1, 0.2, 0.0, 0.0]))
+    ref = Reference(jnp.zeros(2), jnp.zeros(2), jnp.zeros(2))
+    state = pid.init(jax.random.key(0))
+    assert 0 < in_loop_step_us(pid, state, obs, ref, steps=200) < 50.0

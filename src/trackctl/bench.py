@@ -474,7 +474,25 @@ def _study_case(scenario, controller: str, example: bool):
     return scenario.plant.kind, scenario.name, ts, plan.plant, plan.controllers[controller]
 
 
-def step_latency(calls: int, example_gains: bool = False) -> dict[str, dict[str, Any]]:
+def in_loop_step_us(ctrl, state, obs: Measurement, ref: Reference, steps: int = 1000) -> float:
+    """Best-of-three µs per ``ctrl.step`` inside one ``lax.scan`` of ``steps`` calls, the
+    measurement and reference moved a little each step so that XLA cannot hoist the work:
+    the step's own compute, without a call from Python around it.
+    """
+    offsets = jnp.linspace(0.0, 1e-4, steps)
+
+    def body(s, d):
+        moved = eqx.tree_at(lambda r: r.pos, ref, ref.pos + d)
+        return ctrl.step(s, Measurement.exact(obs.value + d), moved)
+
+    loop = jax.jit(lambda s: jax.lax.scan(body, s, offsets))
+    jax.block_until_ready(loop(state))
+    return min(steps_per_s(lambda: loop(state), steps, 3)) ** -1 * 1e6
+
+
+def step_latency(
+    calls: int, example_gains: bool = False, in_loop: bool = False
+) -> dict[str, dict[str, Any]]:
     """Median and p99 (µs) of one jitted controller ``step`` from Python, per controller.
 
     Every registered controller kind is measured on the plant and at the sample time of the
@@ -483,7 +501,9 @@ def step_latency(calls: int, example_gains: bool = False) -> dict[str, dict[str,
     quick bench: no design-time identification runs). It is compiled with ``compiled_step``
     (the hardware-loop entry point), given that plant's output a little off the reference's
     start, and each call is timed with ``block_until_ready``. A kind no scenario uses runs
-    on the first example plant that accepts it, at 1 ms.
+    on the first example plant that accepts it, at 1 ms. With ``in_loop``, ``in_loop_us`` is
+    the same step's compute inside a scan (``in_loop_step_us``): what the call costs beyond
+    it is the dispatch from Python.
     """
     owners = _owners()
     out: dict[str, dict[str, Any]] = {}
@@ -506,7 +526,12 @@ def step_latency(calls: int, example_gains: bool = False) -> dict[str, dict[str,
             jax.block_until_ready(u)
             times.append((time.perf_counter_ns() - begin) / 1e3)
         median, p99 = float(np.median(times)), float(np.percentile(times, 99))
+        if in_loop:
+            extra = {"in_loop_us": in_loop_step_us(ctrl, ctrl.init(jax.random.key(0)), obs, ref)}
+        else:
+            extra = {}
         out[name] = {
+            **extra,
             "median": median,
             "p99": p99,
             "plant": plant_name,
@@ -572,7 +597,7 @@ def measure(quick: bool = False) -> dict[str, Any]:
         "planar2_ctc": batch_rate(demo, "ctc", 100 if quick else 1000, 50, 3 if quick else 5),
         "serial6_ctc_256": serial6_batch_rate(32 if quick else 256, 0.2 if quick else 1.0, 3),
     }
-    latency = step_latency(300 if quick else 3000, example_gains=quick)
+    latency = step_latency(300 if quick else 3000, example_gains=quick, in_loop=not quick)
     start = time.perf_counter()
     numpy_ctc_loop(demo)
     numpy_single = n_steps(demo) / (time.perf_counter() - start)
