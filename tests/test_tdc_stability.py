@@ -82,23 +82,23 @@ def test_least_squares_single_joint_equals_numpy_lstsq_on_the_same_regressors():
     for i in range(samples.q.shape[1]):
         a = np.column_stack([samples.qdd[:, i], samples.qd[:, i], samples.q[:, i], ones])
         x = np.linalg.lstsq(a, samples.torque[:, i], rcond=None)[0]
-        assert x[0] < 2 * tdc_gain.inertia_minimum(samples)[i]
+        assert x[0] < tdc_gain.gain_bound(samples)[i]
         ours = [fit.gain[i, i], fit.auxiliary["C"][i, i], fit.auxiliary["G"][i, i]]
         np.testing.assert_allclose([*ours, fit.auxiliary["X"][i]], x, rtol=1e-8)
 
 
 def test_least_squares_holds_eq_14_by_refitting_at_the_bound():
-    """With ρ_i below half the unconstrained M̄_i, M̄_i sits at 2ρ_i and the other three
-    equal lstsq of the torque less 2ρ_i q̈_d,i on the remaining columns (1e-8)."""
+    """With the bound (2 − δ)ρ below the unconstrained M̄_i, M̄_i sits on it and the other
+    three equal lstsq of the torque less that M̄_i q̈_d,i on the remaining columns (1e-8)."""
     s = coupled_samples(seed=1)
     capped = tdc_gain.TaskSamples(s.q, s.qd, s.qdd, s.torque, 0.05 * s.inertia)
     fit = tdc_gain.least_squares(capped, "single")
-    rho = tdc_gain.inertia_minimum(capped)
+    cap = tdc_gain.gain_bound(capped)
     ones = np.ones(len(s.q))
     for i in range(s.q.shape[1]):
-        assert fit.gain[i, i] == pytest.approx(2 * rho[i], rel=1e-15)
+        assert fit.gain[i, i] == pytest.approx(cap[i], rel=1e-15)
         a = np.column_stack([s.qd[:, i], s.q[:, i], ones])
-        x = np.linalg.lstsq(a, s.torque[:, i] - 2 * rho[i] * s.qdd[:, i], rcond=None)[0]
+        x = np.linalg.lstsq(a, s.torque[:, i] - cap[i] * s.qdd[:, i], rcond=None)[0]
         ours = [fit.auxiliary["C"][i, i], fit.auxiliary["G"][i, i], fit.auxiliary["X"][i]]
         np.testing.assert_allclose(ours, x, rtol=1e-8)
 
@@ -115,3 +115,72 @@ def test_least_squares_multi_joint_equals_numpy_lstsq():
     np.testing.assert_allclose(fit.auxiliary["C"], x[:, n : 2 * n], rtol=1e-8, atol=1e-12)
     np.testing.assert_allclose(fit.auxiliary["G"], x[:, 2 * n : 3 * n], rtol=1e-8, atol=1e-12)
     np.testing.assert_allclose(fit.auxiliary["X"], x[:, 3 * n], rtol=1e-8)
+
+
+@pytest.mark.parametrize("margin", [0.0, 0.05, 0.2])
+def test_eq_14_bound_is_the_smallest_eigenvalue_and_implies_eq_8(margin):
+    """Eq. 14 read with ρ the eigenvalues' lower bound: the bound equals (2 − δ) times the
+    smallest eigenvalue over the task by numpy.linalg.eigvals (rtol 1e-12); 100 random
+    diagonal M̄ with entries in (0, bound] all have ρ(I − M⁻¹M̄) ≤ 1 − δ or below 1 (numpy
+    eigenvalues, 1e-9): the eigenvalues 1 − λ of I − M⁻¹M̄ lie in [−(1 − δ), 1); and
+    M̄ = bound·I reaches 1 − λ = −(1 − δ) (to 1e-9) at the minimising sample."""
+    rng = np.random.default_rng(11)
+    inertia = random_spd(rng, 3, 80)
+    samples = tdc_gain.TaskSamples(*(np.zeros((80, 3)),) * 4, inertia)
+    lam_min = np.real(np.linalg.eigvals(inertia)).min()
+    bound = tdc_gain.gain_bound(samples, margin=margin)
+    np.testing.assert_allclose(bound, (2.0 - margin) * lam_min, rtol=1e-12)
+    for _ in range(100):
+        gain = np.diag(rng.uniform(1e-3, 1.0, 3) * bound)
+        step = np.eye(3) - np.linalg.solve(inertia, np.broadcast_to(gain, inertia.shape))
+        eig = np.real(np.linalg.eigvals(step))
+        assert eig.max() < 1.0 and eig.min() >= -(1.0 - margin) - 1e-9
+    on_bound = np.diag(bound)
+    step = np.eye(3) - np.linalg.solve(inertia, np.broadcast_to(on_bound, inertia.shape))
+    assert np.real(np.linalg.eigvals(step)).min() == pytest.approx(-(1.0 - margin), abs=1e-9)
+
+
+def test_the_diagonal_reading_of_eq_14_can_break_eq_8():
+    """The second reading, ρ_i = min_s M_ii: on a coupled M (off-diagonal 0.9 of the
+    diagonal), M̄ at its bound 2·diag M has ρ(I − M⁻¹M̄) > 1 (numpy eigenvalues), while the
+    eigenvalue reading's bound keeps it below 1."""
+    inertia = np.array([[[2.0, 0.9 * np.sqrt(2.0)], [0.9 * np.sqrt(2.0), 1.0]]])
+    samples = tdc_gain.TaskSamples(*(np.zeros((1, 2)),) * 4, inertia)
+    for reading, above in (("diagonal", True), ("eigenvalue", False)):
+        gain = np.diag(tdc_gain.gain_bound(samples, reading, margin=0.0))
+        radius = np.abs(np.linalg.eigvals(np.eye(2) - np.linalg.solve(inertia[0], gain))).max()
+        assert (radius > 1.0 + 1e-6) is above, reading
+
+
+def test_least_squares_refuses_rank_deficient_regressors():
+    """A joint that never moves makes [q̈_d, q̇_d, q_d, 1] rank deficient: both schemes raise
+    one FieldError naming ``identification`` instead of returning a meaningless fit."""
+    from trackctl.errors import FieldError
+
+    s = coupled_samples(seed=3)
+    still = [a.copy() for a in (s.q, s.qd, s.qdd)]
+    still[0][:, 1], still[1][:, 1], still[2][:, 1] = 0.3, 0.0, 0.0
+    frozen = tdc_gain.TaskSamples(*still, s.torque, s.inertia)
+    for scheme in ("single", "multi"):
+        with pytest.raises(FieldError, match="rank") as info:
+            tdc_gain.least_squares(frozen, scheme)
+        assert info.value.key == "identification"
+
+
+def test_a_product_along_a_varying_inertia_contracts_in_the_weighted_norm():
+    """Why ρ < 1 at every sample suffices for a symmetric M̄: in the M̄^½-weighted norm
+    ‖A_k ⋯ A_1‖_W ≤ Π ρ(A_k) for A_k = I − M_k⁻¹M̄ (numpy norms, 1e-9 slack), with M_k
+    varying; the plain 2-norm of a single A_k exceeds its ρ (not normal)."""
+    rng = np.random.default_rng(5)
+    inertia = random_spd(rng, 4, 40) + 3 * np.eye(4)
+    gain = np.diag(tdc_gain.gain_bound(tdc_gain.TaskSamples(*(np.zeros((40, 4)),) * 4, inertia)))
+    gain = 0.9 * gain
+    root = np.real(scipy.linalg.sqrtm(gain))
+    product, bound = np.eye(4), 1.0
+    for m in inertia:
+        a = np.eye(4) - np.linalg.solve(m, gain)
+        product, bound = a @ product, bound * np.abs(np.linalg.eigvals(a)).max()
+    weighted = np.linalg.norm(root @ product @ np.linalg.inv(root), 2)
+    assert weighted <= bound * (1 + 1e-9) and bound < 1.0
+    a0 = np.eye(4) - np.linalg.solve(inertia[0], gain)
+    assert np.linalg.norm(a0, 2) > np.abs(np.linalg.eigvals(a0)).max()

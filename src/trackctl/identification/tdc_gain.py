@@ -21,14 +21,25 @@ auxiliary.
 absolute value (``reading = "abs"``, the first reading), ``J`` is a mean absolute error
 minimised by the swarm; read as a square (``reading = "square"``), it is least squares,
 whose exact minimiser ``least_squares`` computes (no swarm needed).
-Eq. 14 prints "M̄_i 2ρ_i" with "ρ_i the lower bound of the eigenvalues of
-M(q_d(s))": we read ``0 < M̄_i ≤ 2ρ_i`` (from eq. 8, ``‖I − M⁻¹M̄‖ < 1`` for a decoupled
-joint) with ``ρ_i = min_s M_ii(q_d(s))``, the joint's own inertia, since the smallest
-eigenvalue of the whole ``M`` (a wrist's) would cap every joint's gain. 001 prints no search
-box for ``C, G, X``; ours is ``±2 max|τ_i| / max|q̇_d,j|`` (``C``), ``±2 max|τ_i| /
-max|q_d,j|`` (``G``), ``±2 max|τ_i|`` (``X``), and for off-diagonal ``M̄``
-``±2 max_s |M_ij|`` — wide enough to hold the least-squares solution on the tasks we ran
-(``tests/test_tdc_gain.py`` compares with it).
+
+Eq. 14 prints "M̄_i 2ρ_i" with "ρ_i denotes the lower bound of the eigenvalues of
+M(q_d(s))" (Hsia's condition, 001's ref. [43]). Our reading (``bound = "eigenvalue"``, the
+default): ``ρ = min_s λ_min(M(q_d(s)))``, the same for every joint, and the lost relation is
+eq. 8's strict one, ``0 < M̄_i < 2ρ``, held in the closed box ``0 < M̄_i ≤ (2 − δ) ρ``. For a
+diagonal ``M̄`` that box implies eq. 8: the eigenvalues of ``M⁻¹M̄`` are those of
+``M̄^½ M⁻¹ M̄^½``, which lie in ``(0, max_i M̄_i / λ_min(M)] ⊂ (0, 2 − δ]``, so
+``ρ(I − M⁻¹M̄) ≤ max(1 − λ_min(M⁻¹M̄), 1 − δ) < 1`` at every sample. The margin ``δ``
+(``margin``, default 0.05, ours: 001 prints none) turns the strict bound into a box the
+swarm can use; at ``δ = 0`` a gain on the bound reaches ``ρ = 1`` where ``M`` is smallest.
+A second reading (``bound = "diagonal"``) takes ``ρ_i = min_s M_ii(q_d(s))``, the joint's
+own inertia; it does not imply eq. 8 (the Rayleigh quotient of ``M⁻¹`` along the
+minimising joint's axis is ``1 / M_ii`` at most, so ``M̄_i = 2 M_ii`` gives an eigenvalue of
+``M⁻¹M̄`` of at least 2 there) and is kept only as a sensitivity case.
+
+001 prints no search box for ``C, G, X``; ours is ``±2 max|τ_i| / max|q̇_d,j|`` (``C``),
+``±2 max|τ_i| / max|q_d,j|`` (``G``), ``±2 max|τ_i|`` (``X``), and for off-diagonal
+``M̄`` ``±2 max_s |M_ij|`` — wide enough to hold the least-squares solution on the tasks we
+ran (``tests/test_industrial_tdc.py`` compares with it).
 """
 
 from __future__ import annotations
@@ -41,6 +52,7 @@ import jax.numpy as jnp
 import numpy as np
 import scipy.linalg
 
+from trackctl.errors import FieldError
 from trackctl.optim import pso
 
 
@@ -108,9 +120,28 @@ def task_samples(model, trajectory, sample_time: float, duration: float) -> Task
     return TaskSamples(*(np.asarray(a) for a in jax.jit(jax.vmap(at))(times)))
 
 
-def inertia_minimum(samples: TaskSamples) -> np.ndarray:
-    """``ρ_i = min_s M_ii(q_d(s))`` (kg·m²): eq. 14's bound, our reading."""
-    return np.diagonal(samples.inertia, axis1=1, axis2=2).min(0)
+EQ14_MARGIN = 0.05
+"""``δ`` of our reading of eq. 14, ``M̄_i ≤ (2 − δ) ρ`` (dimensionless; ours, 001 prints none)."""
+
+
+def inertia_lower_bound(samples: TaskSamples, bound: str = "eigenvalue") -> np.ndarray:
+    """Eq. 14's ``ρ_i`` per joint (kg·m²): ``min_s λ_min(M(q_d(s)))`` for every joint
+    (``bound = "eigenvalue"``, 001's text) or ``min_s M_ii(q_d(s))`` (``"diagonal"``, a
+    second reading that does not imply eq. 8).
+    """
+    n = samples.inertia.shape[-1]
+    if bound == "eigenvalue":
+        return np.full(n, np.linalg.eigvalsh(samples.inertia)[..., 0].min())
+    if bound == "diagonal":
+        return np.diagonal(samples.inertia, axis1=1, axis2=2).min(0)
+    raise FieldError("identification.bound", f"expected 'eigenvalue' or 'diagonal', got {bound!r}")
+
+
+def gain_bound(samples: TaskSamples, bound: str = "eigenvalue", margin: float = EQ14_MARGIN):
+    """Eq. 14's upper bound ``(2 − δ) ρ_i`` on each ``M̄_i`` (kg·m²), ``δ = margin``."""
+    if not 0.0 <= margin < 2.0:
+        raise FieldError("identification.margin", f"expected 0 <= margin < 2, got {margin}")
+    return (2.0 - margin) * inertia_lower_bound(samples, bound)
 
 
 def _scale(num: np.ndarray, den: np.ndarray) -> np.ndarray:
@@ -118,12 +149,20 @@ def _scale(num: np.ndarray, den: np.ndarray) -> np.ndarray:
     return np.where(den > 0, 2.0 * num / np.where(den > 0, den, 1.0), 1e-9)
 
 
-def identify_single(samples: TaskSamples, seed: int = 0, **settings) -> GainFit:
-    """Case 1: diagonal ``M̄`` joint by joint (eqs. 14–15); ``settings`` go to the PSO."""
+def identify_single(
+    samples: TaskSamples,
+    seed: int = 0,
+    bound: str = "eigenvalue",
+    margin: float = EQ14_MARGIN,
+    **settings,
+) -> GainFit:
+    """Case 1: diagonal ``M̄`` joint by joint (eqs. 14–15), ``0 < M̄_i ≤ (2 − δ) ρ_i`` with
+    ``bound`` and ``margin`` δ of ``gain_bound``; ``settings`` go to the PSO.
+    """
     n = samples.q.shape[1]
     start = time.perf_counter()
     tau_max = np.abs(samples.torque).max(0)
-    rho = inertia_minimum(samples)
+    cap = gain_bound(samples, bound, margin)
     fits = []
     for i in range(n):
         columns = jnp.stack(
@@ -137,13 +176,13 @@ def identify_single(samples: TaskSamples, seed: int = 0, **settings) -> GainFit:
 
         width = np.array(
             [
-                2.0 * rho[i],
+                cap[i],
                 _scale(tau_max[i], np.abs(samples.qd[:, i]).max()),
                 _scale(tau_max[i], np.abs(samples.q[:, i]).max()),
                 2.0 * tau_max[i],
             ]
         )
-        low = np.array([1e-6 * rho[i], -width[1], -width[2], -width[3]])  # eq. 14: 0 < M̄_i
+        low = np.array([1e-6 * cap[i], -width[1], -width[2], -width[3]])  # eq. 14: 0 < M̄_i
         fits.append(pso.minimize(fitness, low, width, seed=seed + i, **settings))
     best = np.stack([f.best for f in fits])
     return GainFit(
@@ -217,6 +256,22 @@ def _lstsq_qr(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return scipy.linalg.solve_triangular(r, q.T @ b)
 
 
+def check_rank(a: np.ndarray, what: str) -> None:
+    """Raise ``FieldError("identification", ...)`` unless the regressors ``a`` (k, p) have
+    full column rank ``p`` (numpy's SVD rank, its default tolerance): eq. 16 is then not
+    identifiable by least squares on this task (a joint that never moves makes ``q_d`` a
+    multiple of the constant column, ``q̇_d`` and ``q̈_d`` zero).
+    """
+    rank = int(np.linalg.matrix_rank(a))
+    if rank < a.shape[1]:
+        raise FieldError(
+            "identification",
+            f"{what}: the task's regressors have rank {rank} < {a.shape[1]} columns, so eq. 16 "
+            "is not identifiable by least squares on this task (a joint that never moves, or "
+            "motions that are multiples of each other)",
+        )
+
+
 def _regressors_single(samples: TaskSamples, i: int) -> np.ndarray:
     """Joint ``i``'s columns ``[q̈_d,i, q̇_d,i, q_d,i, 1]`` of eq. 16 (single-joint scheme)."""
     ones = np.ones(len(samples.q))
@@ -229,23 +284,35 @@ def regressors_multi(samples: TaskSamples) -> np.ndarray:
     return np.concatenate([samples.qdd, samples.qd, samples.q, ones], 1)
 
 
-def least_squares(samples: TaskSamples, scheme: str = "single") -> GainFit:
+def least_squares(
+    samples: TaskSamples,
+    scheme: str = "single",
+    bound: str = "eigenvalue",
+    margin: float = EQ14_MARGIN,
+) -> GainFit:
     """Eq. 16 fitted with eq. 15's (or 17's) lost bars read as a square: least squares.
 
     - ``"single"``: per joint ``i``, ``[M̄_i, C_i, G_i, X_i] = argmin Σ_s (τ_i(s) − τ*_i(s))²``
-      under eq. 14, ``0 < M̄_i ≤ 2ρ_i``. The problem is convex; where the unconstrained
-      minimiser's ``M̄_i`` leaves the box, ``M̄_i`` is held at the bound it crossed (``2ρ_i``,
-      or ``1e-6 ρ_i`` as the swarm's lower edge) and the other three are refitted.
+      under eq. 14, ``0 < M̄_i ≤ (2 − δ)ρ_i`` (``gain_bound``). The problem is convex; where
+      the unconstrained minimiser's ``M̄_i`` leaves the box, ``M̄_i`` is held at the bound it
+      crossed (``(2 − δ)ρ_i``, or ``1e-6`` of it as the swarm's lower edge) and the other
+      three are refitted.
     - ``"multi"``: full ``M̄, C, G`` and ``X`` by unconstrained least squares on all joints
       (eq. 17 with equal weights; weights do not change a per-row least-squares fit).
 
     Solved by QR, not by the swarm: the exact minimiser, the oracle ``numpy.linalg.lstsq``
     checks in the tests. ``fitness`` is the mean squared residual summed over joints (N²·m²).
+
+    Raises
+    ------
+    FieldError
+        ``identification`` when the regressors are rank deficient (``check_rank``).
     """
     start = time.perf_counter()
     n = samples.q.shape[1]
     if scheme == "multi":
         a = regressors_multi(samples)
+        check_rank(a, "multi-joint least squares on [q̈_d, q̇_d, q_d, 1]")
         coefficients = _lstsq_qr(a, samples.torque).T  # (n, 3n + 1)
         residual = samples.torque - a @ coefficients.T
         m, c, g = (coefficients[:, j * n : (j + 1) * n] for j in range(3))
@@ -254,15 +321,16 @@ def least_squares(samples: TaskSamples, scheme: str = "single") -> GainFit:
             fitness=float(np.mean(residual**2, 0).sum()), history=[], evaluations=0,
             fit_time=time.perf_counter() - start, converged=True, scheme="multi",
         )  # fmt: skip
-    rho = inertia_minimum(samples)
+    cap = gain_bound(samples, bound, margin)
     rows, fitness = [], 0.0
     for i in range(n):
         a = _regressors_single(samples, i)
+        check_rank(a, f"joint {i}'s least squares on [q̈_d, q̇_d, q_d, 1]")
         b = samples.torque[:, i]
         x = _lstsq_qr(a, b)
-        bound = np.clip(x[0], 1e-6 * rho[i], 2.0 * rho[i])
-        if bound != x[0]:  # eq. 14 active: M̄_i at its bound, the rest refitted
-            x = np.concatenate([[bound], _lstsq_qr(a[:, 1:], b - bound * a[:, 0])])
+        held = np.clip(x[0], 1e-6 * cap[i], cap[i])
+        if held != x[0]:  # eq. 14 active: M̄_i at its bound, the rest refitted
+            x = np.concatenate([[held], _lstsq_qr(a[:, 1:], b - held * a[:, 0])])
         rows.append(x)
         fitness += float(np.mean((b - a @ x) ** 2))
     best = np.stack(rows)

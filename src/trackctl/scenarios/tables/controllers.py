@@ -254,11 +254,15 @@ class Identification(ComponentTable):
     ``single`` (diagonal, 001 Case 1) or ``multi`` (full, Case 2), over the task's first
     ``duration`` seconds sampled every control period; ``weights`` w_i of eq. 17; ``seed``
     of the swarm; ``reading`` of eq. 15's lost bars: ``abs`` (mean absolute error, by PSO)
-    or ``square`` (least squares, solved exactly).
+    or ``square`` (least squares, solved exactly); eq. 14's ``bound`` ρ_i, ``eigenvalue``
+    (the smallest eigenvalue of M along the task, 001's text) or ``diagonal`` (min M_ii, a
+    second reading), and its ``margin`` δ: ``M̄_i ≤ (2 − δ) ρ_i`` (single-joint scheme).
     """
 
     scheme: Literal["single", "multi"] = "single"
     reading: Literal["abs", "square"] = "abs"
+    bound: Literal["eigenvalue", "diagonal"] = "eigenvalue"
+    margin: Annotated[float, Ge(0), Lt(2)] = tdc_gain.EQ14_MARGIN
     duration: Annotated[Time, Gt(0)]
     weights: list[Annotated[float, Gt(0)]] | None = None
     seed: Annotated[int, Ge(0)] = 0
@@ -336,10 +340,11 @@ def identified_gain(identification: Identification, context: DesignContext) -> A
         identification.model_dump_json(),
     )
     if key not in context.memo:
+        eq14 = {"bound": identification.bound, "margin": identification.margin}
         if identification.reading == "square":
-            fit = tdc_gain.least_squares(samples, identification.scheme)
+            fit = tdc_gain.least_squares(samples, identification.scheme, **eq14)
         elif identification.scheme == "single":
-            fit = tdc_gain.identify_single(samples, seed=identification.seed)
+            fit = tdc_gain.identify_single(samples, seed=identification.seed, **eq14)
         else:
             fit = tdc_gain.identify_multi(samples, identification.weights, seed=identification.seed)
         context.memo[key] = fit
