@@ -7,10 +7,11 @@ constant gain matrix ``M̄`` and ``N`` holding everything else. Over one samplin
     τ(t) = M̄ (q̈_d + K_v ė + K_p e)(t) + τ(t − L) − M̄ q̈(t − L)
 
 and the error obeys ``ë + K_v ė + K_p e = ε`` with ``ε = M̄⁻¹ (N(t − L) − N(t))`` (eq. 7),
-small for small ``L`` when ``‖I − M⁻¹ M̄‖ < 1`` (eq. 8): for a symmetric positive definite
-``M̄`` that is the spectral radius ``ρ(I − M⁻¹M̄) < 1`` (the norm weighted by ``M̄^½``; the
-plain 2-norm is only sufficient), computed along a task by
-``trackctl.identification.tdc_stability``. The delayed acceleration comes from
+small for small ``L`` when ``‖I − M⁻¹ M̄‖ < 1`` (eq. 8, in no norm 001 names): in the norm
+weighted by ``M̄^½`` (our choice) and for a symmetric positive definite ``M̄`` that is the
+spectral radius ``ρ(I − M⁻¹M̄) < 1``, computed along a task by
+``trackctl.identification.tdc_stability`` (whose docstring says what it does and does not
+imply). The delayed acceleration comes from
 the measured positions by the central difference 001 quotes (Wang et al., its ref. [30]):
 ``q̈(t − L) = (q(t) − 2 q(t − L) + q(t − 2L)) / L²``. ``τ(t − L)`` is the controller's own
 last command.

@@ -1,17 +1,28 @@
 """001's gain condition, eq. 8, along a task (001_c1e28712b1a18749.txt §2).
 
 Eq. 8 asks ``‖I − M(q)⁻¹ M̄‖ < 1`` for the time-delay estimate's error ε of eq. 7 to stay
-bounded. For a symmetric positive definite ``M̄`` the matrix ``M⁻¹M̄`` is similar to the
-symmetric ``M̄^½ M⁻¹ M̄^½``, so its eigenvalues ``λ`` are real and positive and
+bounded; 001 names no norm. We judge it in one norm of our choosing. For a symmetric
+positive definite ``M̄`` the matrix ``A = I − M⁻¹M̄`` is similar to the symmetric
+``I − M̄^½ M⁻¹ M̄^½``, so the eigenvalues ``λ`` of ``M⁻¹M̄`` are real and positive and, in
+the ``M̄^½``-weighted norm ``‖x‖_W = ‖M̄^½ x‖₂``,
 
-    ‖I − M⁻¹M̄‖_W = ρ(I − M⁻¹M̄) = max_i |1 − λ_i|,   ‖x‖_W = ‖M̄^½ x‖₂,
+    ‖I − M⁻¹M̄‖_W = ρ(I − M⁻¹M̄) = max_i |1 − λ_i|,
 
-the spectral radius ``ρ``: eq. 8 holds in the ``M̄^½``-weighted norm exactly when ``ρ < 1``,
-that is when ``0 < λ_i < 2`` for every ``i``. The plain 2-norm can exceed 1 while ``ρ`` does
-not, because ``M⁻¹M̄`` is not normal; a statement of eq. 8 in the 2-norm is only sufficient.
-For a non-symmetric ``M̄`` (a full gain fitted by PSO) ``ρ`` is computed from the general
-eigenvalues, and ``ρ < 1`` is still the condition for the delay estimate's recursion
-``ε(t) ≈ (I − M⁻¹M̄) ε(t − L)`` to contract.
+the spectral radius ``ρ``. Only in that norm is eq. 8 "a spectral radius": in the plain
+2-norm ``‖A‖₂`` can exceed 1 where ``ρ < 1`` (``M⁻¹M̄`` is not normal), and other norms give
+other numbers. What ``ρ`` says about the delay estimate's recursion
+``ε(t) ≈ A(t) ε(t − L)`` (frozen ``N``, eq. 7):
+
+- with ``M`` constant, ``ρ(A) < 1`` is necessary and sufficient for it to contract;
+- along a task ``M(q)`` varies, and ``ρ(A(t)) < 1`` at every sample is then sufficient for a
+  symmetric ``M̄`` (the weighted norm does not depend on ``q``, so
+  ``‖A(t_k) ⋯ A(t_1)‖_W ≤ Π ρ(A(t_j))``) but not necessary (a few samples above 1 can be
+  outweighed by the rest);
+- for a non-symmetric ``M̄`` (a full gain fitted by PSO) ``ρ`` comes from the general
+  eigenvalues and there is no common norm: ``ρ < 1`` sample by sample is then necessary
+  for a frozen ``M`` and sufficient for nothing along a varying one.
+
+None of this is the closed loop's stability, which also involves ``N``'s change over ``L``.
 
 For a diagonal gain ``M̄ = c D`` (``D = diag M(q₀)``, 001's single-joint gains) the
 eigenvalues scale with ``c``: ``λ_i(c) = c λ_i(M⁻¹D)``, so the stable window of ``c`` over a
