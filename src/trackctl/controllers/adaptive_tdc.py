@@ -21,6 +21,16 @@ of eq. 6 and the measured acceleration ``q̈`` (central difference, as in
 
   with ``φ₀`` (rad/s²) the normalising acceleration scale.
 
+*Noise.* ``ξ`` and ``φ`` are built from overlapping samples: both central differences use
+``q(t − L)`` and ``q(t − 2L)``. With white position noise of standard deviation ``σ`` their
+noise parts correlate, ``E[q̈(t − L) q̈(t − 2L)] = −4σ²/L⁴``, which enters ``ξφ`` whatever
+``M̄`` is: at σ = 1e-5 rad and L = 2 ms that is −25 (rad/s²)², against ``φ₀² = 1``, and the
+noise acceleration itself has a standard deviation of ``√6 σ/L² ≈ 6`` rad/s². On the 001
+circle (``industrial-tdc-circle``, seed 0) the update diverges with the scenarios' noise at
+``γ = 0.5``, ``2`` and ``10`` /s and stays stable without it (where it still tracks worse
+than ``γ = 0``). The law is kept as the MIT rule states it; the noise-free case is a
+sensitivity case of the 001 scenarios.
+
 The torque is eq. 6 with the current ``M̄``: the adapted diagonal plus fixed off-diagonal
 ``coupling`` terms (the start gain's, zero for a diagonal start). Eq. 8 is a condition on
 the spectral radius of ``I − M⁻¹M̄`` (``trackctl.identification.tdc_stability``): a
@@ -160,3 +170,10 @@ class AdaptiveTDC(eqx.Module):
         m_bar = self.coupling + jnp.diag(gain)
         tau = m_bar @ u + jnp.where(ready, state.tau - m_bar @ acc1, 0.0)
         return AdaptiveTDCState(gain, tau, u, q, q1, q2, c + 1), tau
+
+    def final_indices(self, state: AdaptiveTDCState, plant: object) -> dict[str, jax.Array]:
+        """``gain_change``: the adapted diagonal's mean ratio to its start at the end of the run,
+        less 1, and ``gain_ratio_min``: its smallest ratio (``FinalIndices``; dimensionless).
+        """
+        ratio = state.gain / self.initial_gain
+        return {"gain_change": jnp.mean(ratio) - 1.0, "gain_ratio_min": jnp.min(ratio)}
