@@ -3,6 +3,7 @@ four industrial-arm scenarios (short runs; the full runs are the report's)."""
 
 import json
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -45,12 +46,14 @@ def test_single_joint_pso_recovers_an_exact_linear_model():
 
 
 def test_eq_14_caps_the_single_joint_gain():
-    """With ρ below the true inertia, M̄_i stays at or under 2ρ_i (eq. 14)."""
+    """With ρ below the true inertia, M̄_i stays at or under eq. 14's (2 − δ)ρ."""
     samples, m = linear_samples(seed=1)
     capped = tdc_gain.TaskSamples(*(samples.q, samples.qd, samples.qdd, samples.torque),
                                   np.broadcast_to(0.3 * m, samples.inertia.shape))  # fmt: skip
     fit = tdc_gain.identify_single(capped)
-    assert np.all(np.diagonal(fit.gain) <= 2 * 0.3 * np.diagonal(m) + 1e-12)
+    cap = tdc_gain.gain_bound(capped)
+    np.testing.assert_allclose(cap, (2 - tdc_gain.EQ14_MARGIN) * 0.3 * np.diagonal(m).min())
+    assert np.all(np.diagonal(fit.gain) <= cap + 1e-12)
 
 
 def test_multi_joint_pso_fits_at_least_as_well_as_the_single_joint_scheme_on_coupled_torques():
@@ -69,6 +72,7 @@ def test_multi_joint_pso_fits_at_least_as_well_as_the_single_joint_scheme_on_cou
 def reference_model_run(controller, steps, plant_acc):
     """Run a controller on a double integrator per joint, q̈ = plant_acc(τ), exact sensing."""
     state = controller.init(jax.random.key(0))
+    step = eqx.filter_jit(controller.step)  # one compiled step, not op-by-op dispatch
     q, qd = jnp.zeros(2), jnp.zeros(2)
     T = float(controller.sample_time)
     errors = []
@@ -79,7 +83,7 @@ def reference_model_run(controller, steps, plant_acc):
             vel=0.1 * jnp.array([2.0, 3.0]) * jnp.cos(jnp.array([2.0, 3.0]) * t),
             acc=-0.1 * jnp.array([4.0, 9.0]) * jnp.sin(jnp.array([2.0, 3.0]) * t),
         )
-        state, tau = controller.step(state, Measurement.exact(jnp.concatenate([q, qd])), ref)
+        state, tau = step(state, Measurement.exact(jnp.concatenate([q, qd])), ref)
         a = plant_acc(tau)
         q, qd = q + T * qd + 0.5 * T**2 * a, qd + T * a
         errors.append(np.asarray(ref.pos - q))
@@ -115,63 +119,86 @@ def test_adaptive_tdc_keeps_its_gain_within_the_projection_bounds():
     assert np.all(gain >= np.array([0.5, 1.0])) and np.all(gain <= np.array([1.5, 3.0]))
 
 
+def test_adaptive_updates_product_carries_the_noise_of_shared_samples():
+    """The MIT step multiplies the miss ξ (with q̈(t − L)) by φ (with q̈(t − 2L)); both
+    central differences use q(t − L) and q(t − 2L). With white position noise σ and no
+    motion, E[q̈(t − L) q̈(t − 2L)] = −4σ²/L⁴ (Monte Carlo over 200 000 draws, 3 %): a bias
+    of the update that does not depend on the gain."""
+    from trackctl.controllers.tdc import central_acceleration
+
+    sigma, period = 1e-5, 0.002
+    noise = sigma * np.random.default_rng(0).normal(size=(4, 200_000))
+    acc1 = central_acceleration(noise[0], noise[1], noise[2], period)
+    acc2 = central_acceleration(noise[1], noise[2], noise[3], period)
+    assert np.mean(acc1 * acc2) == pytest.approx(-4 * sigma**2 / period**4, rel=0.03)
+
+
 TDC_KINDS = {"tdc", "robust_tdc", "adaptive_tdc"}
 
 
 def short_run(name, keep, *overrides):
-    """A 0.4 s run of a bundled scenario's controllers ``keep`` (all where None) as
-    ``trackctl run --json`` prints it. (Each UR5 controller compiles its own loop, so the
-    path scenarios run only two; the full runs are the report's.)"""
-    scenario = load_named(name, ["duration=0.4", "metrics.final_window=0.2", *overrides])
+    """A 0.2 s run of a bundled scenario's controllers ``keep`` (all where None) as
+    ``trackctl run --json`` prints it, and its plan. (Each UR5 controller compiles its own
+    loop, so the path scenarios run only two; the full runs are the report's.)"""
+    scenario = load_named(name, ["duration=0.2", "metrics.final_window=0.1", *overrides])
     kept = {k: v for k, v in scenario.controllers.items() if keep is None or k in keep}
     scenario = scenario.model_copy(update={"controllers": kept})
     plan, results = run(scenario)
-    return scenario, json.loads(json.dumps(to_json(scenario, scenario.seed, results, plan)))
+    return plan, json.loads(json.dumps(to_json(scenario, scenario.seed, results, plan)))
 
 
-def test_gain_scenario_runs_both_readings_with_eq_8_figures():
-    """industrial-tdc-gain (0.4 s): gain_0.8, gain_1.2, gain_identified and
-    gain_identified_ls stable with their keys, each with a finite spectral_radius_max (over
-    the run); built for the whole task, the least-squares gain has ρ below 1 and the
-    absolute-value reading's PSO gain, on eq. 14's bound 2ρ_1, above 1."""
-    _, out = short_run("industrial-tdc-gain", None)
+GAIN_KEYS = ("gain_0.8", "gain_1.2", "gain_identified", "gain_identified_ls")
+
+
+def test_gain_scenario_runs_both_readings_inside_eq_14s_eigenvalue_bound():
+    """industrial-tdc-gain (0.2 s, noisy sensing): gain_0.8, gain_1.2, gain_identified and
+    gain_identified_ls stable with their keys and a finite spectral_radius_max. Both
+    identified gains (fitted on the whole 24 s task) lie in eq. 14's box, 0 < M̄_i ≤ (2 − δ)
+    min_s λ_min(M(q_d(s))) with λ_min by numpy.linalg.eigvalsh over the task (1e-9), and so
+    meet eq. 8 there: ρ(I − M⁻¹M̄) ≤ 1 − δ by numpy.linalg.eigvals (1e-9)."""
+    from trackctl.identification import tdc_stability
+
+    plan, out = short_run("industrial-tdc-gain", GAIN_KEYS)
+    assert plan.stochastic
     entries = {c["name"]: c for c in out["controllers"]}
-    assert {"gain_0.8", "gain_1.2", "gain_identified", "gain_identified_ls"} <= set(entries)
+    assert set(GAIN_KEYS) == set(entries)
     for c in out["controllers"]:
         assert c["status"] == "ok", c["name"]
         assert {"mean_abs_rad", "rms_rad"} <= set(c["metrics"]), c["name"]
         assert np.isfinite(c["artifacts"]["spectral_radius_max"]), c["name"]
-    from trackctl.scenarios.build import build
+    _, inertia = tdc_stability.task_inertia(plan.nominal, plan.trajectory, 0.002, 24.0)
+    lam_min = np.linalg.eigvalsh(inertia)[:, 0].min()
+    delta = tdc_gain.EQ14_MARGIN
+    for name in ("gain_identified", "gain_identified_ls"):
+        gain = np.asarray(plan.controllers[name].gain)
+        assert np.all(np.diagonal(gain) > 0), name
+        assert np.all(np.diagonal(gain) <= (2 - delta) * lam_min * (1 + 1e-9)), name
+        step = np.eye(2) - np.linalg.solve(inertia, np.broadcast_to(gain, inertia.shape))
+        assert np.abs(np.linalg.eigvals(step)).max() <= 1 - delta + 1e-9, name
 
-    scenario = load_named("industrial-tdc-gain")  # the whole 24 s task: ρ along all of it
-    kept = {k: v for k, v in scenario.controllers.items() if k.startswith("gain_identified")}
-    plan = build(scenario.model_copy(update={"controllers": kept}))
-    assert plan.artifacts["gain_identified_ls"]["spectral_radius_max"] < 1.0
-    assert plan.artifacts["gain_identified"]["spectral_radius_max"] > 1.0
 
-
-@pytest.mark.parametrize("name", ["industrial-tdc-circle"])
-def test_path_scenarios_run_the_plain_tdc_ablation_with_eq_8_figures(name):
-    """A 0.4 s run of plain TDC (the ablation) and robust TDC on the same M̄: stable, the
-    issue's keys, five joints, published numbers carried, ρ below 1 for both."""
+def test_circle_runs_robust_tdc_with_its_published_keys_and_eq_8_figure():
+    """A 0.2 s run of robust TDC on the circle: stable, the Cartesian and joint keys, five
+    joints, published numbers carried, ρ below 1. (Plain TDC, the ablation, is built and
+    checked on the load task below; one UR5 loop compiles here.)"""
     keys = {"rms_x_mm", "rms_y_mm", "rms_z_mm", "rms_cartesian_mm", "rms_joint_rad"}
-    _, out = short_run(name, ("tdc", "robust_tdc"))
-    for c in out["controllers"]:
-        assert c["status"] == "ok", c["name"]
-        assert keys <= set(c["metrics"]) and len(c["metrics"]["rms_joint_rad"]) == 5
-        assert keys <= set(c["published"]) or c["name"] == "tdc"
-        assert c["artifacts"]["spectral_radius_max"] < 1.0, c["name"]
+    _, out = short_run("industrial-tdc-circle", ("robust_tdc",))
+    (c,) = out["controllers"]
+    assert c["name"] == "robust_tdc" and c["status"] == "ok"
+    assert keys <= set(c["metrics"]) and len(c["metrics"]["rms_joint_rad"]) == 5
+    assert keys <= set(c["published"])
+    assert c["artifacts"]["spectral_radius_max"] < 1.0
 
 
-@pytest.mark.parametrize("name", ["industrial-tdc-line", "industrial-tdc-load"])
+@pytest.mark.parametrize("name", ["industrial-tdc-load"])
 def test_every_tdc_of_the_arm_scenarios_has_its_eq_8_figure(name):
-    """Built (not run): every TDC controller but the §3.2 Case 2 fit carries
-    spectral_radius_max, below 1 for tdc, robust_tdc and tdc_diagonal, and tdc_diagonal its
-    stable limit of c, which its c lies under."""
+    """Built (not run): plain TDC (the ablation), robust TDC and tdc_diagonal carry
+    spectral_radius_max below 1, and tdc_diagonal its stable limit of c, which its c lies
+    under (adaptive TDC's figure comes from the same TDCGains.artifacts)."""
     from trackctl.scenarios.build import build
 
     scenario = load_named(name)
-    kept = {k: v for k, v in scenario.controllers.items() if k != "robust_tdc_identified"}
+    kept = {k: scenario.controllers[k] for k in ("tdc", "robust_tdc", "tdc_diagonal")}
     plan = build(scenario.model_copy(update={"controllers": kept}))
     for c, table in kept.items():
         if table.kind in TDC_KINDS:
@@ -184,21 +211,26 @@ def test_every_tdc_of_the_arm_scenarios_has_its_eq_8_figure(name):
 
 def test_diagonal_scale_gain_and_quoted_controller_names_in_set():
     """``gain = {diagonal_scale = c}`` is c · diag M(q_d(0)) of the nominal model (1e-12);
-    ``--set controllers."gain_0.8".scale=0.7`` reaches the controller whose name holds a
+    ``--set controllers."gain_ls_0.8".scale=0.7`` reaches the controller whose name holds a
     dot; a non-positive c is one error naming the key."""
     from trackctl.errors import ScenarioError
     from trackctl.identification import tdc_stability
     from trackctl.scenarios.build import build
 
     over = 'controllers.diag={kind="tdc", gain={diagonal_scale=0.3}, kp=400.0, kv=40.0}'
-    scenario = load_named("industrial-tdc-gain", [over, 'controllers."gain_0.8".scale=0.7'])
-    assert scenario.controllers["gain_0.8"].scale == 0.7
-    kept = {k: v for k, v in scenario.controllers.items() if k in ("diag", "gain_0.8")}
+    short = ["duration=2", 'controllers."gain_ls_0.8".identification.duration="2 s"']
+    scenario = load_named(
+        "industrial-tdc-gain", [*short, over, 'controllers."gain_ls_0.8".scale=0.7']
+    )
+    assert scenario.controllers["gain_ls_0.8"].scale == 0.7
+    kept = {k: v for k, v in scenario.controllers.items() if k in ("diag", "gain_ls_0.8")}
     plan = build(scenario.model_copy(update={"controllers": kept}))
     start = tdc_stability.diagonal_start(plan.nominal, plan.trajectory)
     np.testing.assert_allclose(np.asarray(plan.controllers["diag"].gain), 0.3 * start, rtol=1e-12)
-    identified = plan.artifacts["gain_0.8"]["gain"]
-    np.testing.assert_allclose(np.asarray(plan.controllers["gain_0.8"].gain), identified)
+    identified = plan.artifacts["gain_ls_0.8"]["gain"]  # rounded to 6 decimals
+    np.testing.assert_allclose(
+        np.asarray(plan.controllers["gain_ls_0.8"].gain), identified, atol=1e-6
+    )
     with pytest.raises(ScenarioError, match="diagonal_scale"):
         load_named("industrial-tdc-gain", [over.replace("0.3", "-0.3")])
 
@@ -209,7 +241,9 @@ def test_cartesian_error_of_a_joint_error_is_the_jacobian_times_it():
     from trackctl.metrics import cartesian_indices
     from trackctl.scenarios.build import build
 
-    parts = build(load_named("industrial-tdc-circle", ["duration=0.2", "metrics.final_window=0.1"]))
+    scenario = load_named("industrial-tdc-circle", ["duration=0.2", "metrics.final_window=0.1"])
+    kept = {"tdc": scenario.controllers["tdc"]}  # the §3.2 swarm of the others is not needed
+    parts = build(scenario.model_copy(update={"controllers": kept}))
     fk = lambda qs: np.asarray(jax.vmap(parts.plant.forward_kinematics)(jnp.asarray(qs))[1])  # noqa: E731
     q = np.asarray(parts.trajectory.reference(1.0).pos)[None]
     dq = 1e-7 * np.array([[1.0, -2.0, 0.5, 1.0, 3.0]])

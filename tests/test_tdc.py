@@ -14,7 +14,11 @@ FULL_GAIN = "[[9.42, 4.01], [4.01, 1.97]]"
 
 
 def rms_of(overrides, name):
-    r = run_by_name(load_named("planar2-ctc", ["duration=2", *overrides]))[name]
+    """Status and RMS of controller ``name`` alone on planar2-ctc for 2 s (the scenario's
+    other controllers are not run: each would compile its own loop)."""
+    scenario = load_named("planar2-ctc", ["duration=2", *overrides])
+    kept = {name: scenario.controllers[name]}
+    r = run_by_name(scenario.model_copy(update={"controllers": kept}))[name]
     metrics = r.metrics_of()
     return r.status(), (None if metrics is None else metrics["rms"])
 
