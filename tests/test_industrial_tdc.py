@@ -177,12 +177,18 @@ def test_gain_scenario_runs_both_readings_inside_eq_14s_eigenvalue_bound():
         assert np.abs(np.linalg.eigvals(step)).max() <= 1 - delta + 1e-9, name
 
 
-def test_circle_runs_robust_tdc_with_its_published_keys_and_eq_8_figure():
+@pytest.fixture(scope="module")
+def circle_run():
+    """One 0.2 s run of robust TDC on the circle, shared by the tests that read it."""
+    return short_run("industrial-tdc-circle", ("robust_tdc",))
+
+
+def test_circle_runs_robust_tdc_with_its_published_keys_and_eq_8_figure(circle_run):
     """A 0.2 s run of robust TDC on the circle: stable, the Cartesian and joint keys, five
     joints, published numbers carried, ρ below 1. (Plain TDC, the ablation, is built and
     checked on the load task below; one UR5 loop compiles here.)"""
     keys = {"rms_x_mm", "rms_y_mm", "rms_z_mm", "rms_cartesian_mm", "rms_joint_rad"}
-    _, out = short_run("industrial-tdc-circle", ("robust_tdc",))
+    _, out = circle_run
     (c,) = out["controllers"]
     assert c["name"] == "robust_tdc" and c["status"] == "ok"
     assert keys <= set(c["metrics"]) and len(c["metrics"]["rms_joint_rad"]) == 5
@@ -235,15 +241,12 @@ def test_diagonal_scale_gain_and_quoted_controller_names_in_set():
         load_named("industrial-tdc-gain", [over.replace("0.3", "-0.3")])
 
 
-def test_cartesian_error_of_a_joint_error_is_the_jacobian_times_it():
+def test_cartesian_error_of_a_joint_error_is_the_jacobian_times_it(circle_run):
     """On the circle, the flange error of a small joint offset δq equals J δq to 1e-6
     relative (first order): the metric maps joint errors through the kinematics."""
     from trackctl.metrics import cartesian_indices
-    from trackctl.scenarios.build import build
 
-    scenario = load_named("industrial-tdc-circle", ["duration=0.2", "metrics.final_window=0.1"])
-    kept = {"tdc": scenario.controllers["tdc"]}  # the §3.2 swarm of the others is not needed
-    parts = build(scenario.model_copy(update={"controllers": kept}))
+    parts, _ = circle_run
     fk = lambda qs: np.asarray(jax.vmap(parts.plant.forward_kinematics)(jnp.asarray(qs))[1])  # noqa: E731
     q = np.asarray(parts.trajectory.reference(1.0).pos)[None]
     dq = 1e-7 * np.array([[1.0, -2.0, 0.5, 1.0, 3.0]])
