@@ -340,11 +340,13 @@ def identified_gain(identification: Identification, context: DesignContext) -> A
         identification.model_dump_json(),
     )
     if key not in context.memo:
-        eq14 = {"bound": identification.bound, "margin": identification.margin}
+        bound, margin = identification.bound, identification.margin
         if identification.reading == "square":
-            fit = tdc_gain.least_squares(samples, identification.scheme, **eq14)
+            fit = tdc_gain.least_squares(samples, identification.scheme, bound, margin)
         elif identification.scheme == "single":
-            fit = tdc_gain.identify_single(samples, seed=identification.seed, **eq14)
+            fit = tdc_gain.identify_single(
+                samples, seed=identification.seed, bound=bound, margin=margin
+            )
         else:
             fit = tdc_gain.identify_multi(samples, identification.weights, seed=identification.seed)
         context.memo[key] = fit
