@@ -149,7 +149,7 @@ def test_the_diagonal_reading_of_eq_14_can_break_eq_8():
     for reading, above in (("diagonal", True), ("eigenvalue", False)):
         gain = np.diag(tdc_gain.gain_bound(samples, reading, margin=0.0))
         radius = np.abs(np.linalg.eigvals(np.eye(2) - np.linalg.solve(inertia[0], gain))).max()
-        assert (radius > 1.0 + 1e-6) is above, reading
+        assert bool(radius > 1.0 + 1e-6) is above, reading
 
 
 def test_least_squares_refuses_rank_deficient_regressors():
@@ -174,7 +174,7 @@ def test_a_product_along_a_varying_inertia_contracts_in_the_weighted_norm():
     rng = np.random.default_rng(5)
     inertia = random_spd(rng, 4, 40) + 3 * np.eye(4)
     gain = np.diag(tdc_gain.gain_bound(tdc_gain.TaskSamples(*(np.zeros((40, 4)),) * 4, inertia)))
-    gain = 0.9 * gain
+    gain = gain @ np.diag([0.9, 0.5, 0.7, 0.3])  # unequal entries: A_k is not normal
     root = np.real(scipy.linalg.sqrtm(gain))
     product, bound = np.eye(4), 1.0
     for m in inertia:
