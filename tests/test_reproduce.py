@@ -132,9 +132,23 @@ def test_without_names_reproduce_covers_the_paper_scenarios(monkeypatch):
 
 
 def test_judge_unstable_and_missing():
+    """A diverged run's error is unbounded: the worse side alone diverged, a lower claim
+    holds (by any margin); the better side alone, it fails; both, or a missing run, no
+    verdict; a within claim with one side diverged fails."""
     claim = Claim(text="x", kind="lower", metric="rms", better="a", worse="b")
     assert judge(claim, {"a": "ok"}, {"a": {"rms": 1.0}}).holds is None
-    assert judge(claim, {"a": "ok", "b": "unstable"}, {"a": {"rms": 1.0}, "b": None}).holds is None
+    worse_diverged = ({"a": "ok", "b": "unstable"}, {"a": {"rms": 1.0}, "b": None})
+    better_diverged = ({"a": "unstable", "b": "ok"}, {"a": None, "b": {"rms": 9.0}})
+    verdict = judge(claim, *worse_diverged)
+    assert verdict.holds is True and verdict.measured == (1.0, None)
+    assert "b diverged" in verdict.detail
+    assert judge(claim.model_copy(update={"by_at_least": 0.99}), *worse_diverged).holds is True
+    assert judge(claim, *better_diverged).holds is False
+    both = judge(claim, {"a": "unstable", "b": "unstable"}, {"a": None, "b": None})
+    assert both.holds is None and "both" in both.detail
+    within = Claim(text="w", kind="within", metric="rms", better="a", worse="b", tolerance=0.1)
+    assert judge(within, *worse_diverged).holds is False
+    assert judge(within, *better_diverged).holds is False
     stable = Claim(text="y", kind="stable", better="a")
     assert judge(stable, {"a": "ok"}, {}).holds is True
 

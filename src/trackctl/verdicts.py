@@ -3,8 +3,10 @@
 A ``lower`` claim holds when ``metric[better] < metric[worse]`` (and, with ``by_at_least``,
 when the relative improvement ``1 − better/worse`` reaches it); a ``below`` claim when
 ``metric[better] < bound``; ``unstable`` / ``stable`` claims when the named controller's run
-ends with that status. A claim that cannot be judged (a named controller missing or
-diverged, a metric missing) is ``None``, with why.
+ends with that status. A diverged run's error counts as unbounded: a ``lower`` claim whose
+worse side alone diverged holds, one whose better side alone diverged fails, and a
+``within`` claim with one side diverged fails. A claim that cannot be judged (a named
+controller missing, both sides diverged, a metric missing) is ``None``, with why.
 
 A ``Comparison`` gathers one claim's verdicts: at the scenario's stated values, on each of
 several run seeds (``holds_on_seeds``, for a stochastic scenario), and at each value of each
@@ -34,7 +36,8 @@ class Verdict:
     ----------
     claim : Claim
     holds : bool or None
-        None when it cannot be judged (a named controller is missing or diverged).
+        None when it cannot be judged (a named controller is missing, both sides of a
+        comparison diverged, a ``below`` claim's controller diverged).
     detail : str
         The measured numbers behind the verdict, e.g. "rms 0.012 vs 0.017: 29 % lower".
     measured : tuple of float or None
@@ -86,9 +89,10 @@ def judge(claim: Claim, status: dict[str, str], metrics: dict[str, Metrics]) -> 
     if claim.worse not in status:
         return _unjudged(claim, f"controller {claim.worse!r} was not run")
     mw = metrics.get(claim.worse)
+    if mb is None and mw is None:
+        return _unjudged(claim, f"both {claim.better} and {claim.worse} diverged")
     if mb is None or mw is None:
-        diverged = [c for c, m in ((claim.better, mb), (claim.worse, mw)) if m is None]
-        return _unjudged(claim, f"no {claim.metric} for {', '.join(diverged)} (unstable)")
+        return _one_side_diverged(claim, mb, mw)
     if claim.metric not in mb or claim.metric not in mw:
         return _unjudged(claim, f"no index {claim.metric!r} in the runs")
     b, w = mb[claim.metric], mw[claim.metric]
@@ -187,6 +191,24 @@ class Comparison:
         if self.effort:
             out["effort"] = self.effort
         return out
+
+
+def _one_side_diverged(claim: Claim, mb: Metrics, mw: Metrics) -> Verdict:
+    """A ``lower`` or ``within`` claim where exactly one side diverged: the diverged run's
+    error is unbounded, so a ``lower`` claim holds when it is the worse side and fails when
+    it is the better one, and a ``within`` claim fails.
+    """
+    ok, diverged = (claim.better, claim.worse) if mw is None else (claim.worse, claim.better)
+    values = mb if mw is None else mw
+    assert values is not None
+    if claim.metric not in values:
+        return _unjudged(claim, f"no index {claim.metric!r} in the runs")
+    value = values[claim.metric]
+    holds = claim.kind != "within" and mw is None
+    measured = (value, None) if mw is None else (None, value)
+    return Verdict(
+        claim, holds, f"{claim.metric} {value:.4g} ({ok}) vs {diverged} diverged", measured
+    )
 
 
 def _finite_pair(pair: tuple[float | None, float | None] | None) -> list[float | None] | None:
