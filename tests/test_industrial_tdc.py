@@ -166,6 +166,7 @@ def test_gain_scenario_runs_both_readings_inside_eq_14s_eigenvalue_bound():
         assert c["status"] == "ok", c["name"]
         assert {"mean_abs_rad", "rms_rad"} <= set(c["metrics"]), c["name"]
         assert np.isfinite(c["artifacts"]["spectral_radius_max"]), c["name"]
+        assert c["spectral_radius_max"] == c["artifacts"]["spectral_radius_max"], c["name"]
     _, inertia = tdc_stability.task_inertia(plan.nominal, plan.trajectory, 0.002, 24.0)
     lam_min = np.linalg.eigvalsh(inertia)[:, 0].min()
     delta = tdc_gain.EQ14_MARGIN

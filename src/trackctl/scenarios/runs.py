@@ -100,6 +100,11 @@ def _plain(value: Any) -> bool:
     return isinstance(value, list | tuple) and all(_plain(v) for v in value)
 
 
+ENTRY_FIGURES = ("spectral_radius_max",)
+"""Design figures a controller's ``--json`` entry also carries at its top level (a TDC's
+eq. 8 spectral radius along the task), besides ``artifacts``."""
+
+
 def to_json(
     scenario: Scenario, seed: int, results: list[RunResult], plan: Plan | None = None
 ) -> dict[str, Any]:
@@ -116,6 +121,7 @@ def to_json(
         }
         if plain:
             entry["artifacts"] = plain
+        entry.update({k: plain[k] for k in ENTRY_FIGURES if k in plain})
         entries.append(entry)
     return {
         "scenario": scenario.name,
