@@ -256,3 +256,17 @@ def test_cartesian_error_of_a_joint_error_is_the_jacobian_times_it(circle_run):
     np.testing.assert_allclose(err[0], -(jac @ dq[0]), rtol=1e-6)
     out = cartesian_indices(np.repeat(err, 4, 0), "mm")
     np.testing.assert_allclose(out["rms_cartesian_mm"], 1000 * np.linalg.norm(err[0]), rtol=1e-12)
+
+
+def test_robust_tdc_design_places_the_observer_error_poles_at_a_double_minus_omega():
+    """Eq. 23's observer error ẽ = (z₁ − q, z₂ − q̇) on the reference model has the matrix
+    [[F₁, 1], [F₂ − K_p, −K_v]] per joint; design's F₁, F₂ give it the characteristic
+    polynomial (λ + ω_o)²: trace −2ω_o and determinant ω_o² (numpy, 1e-12 relative)."""
+    kp, kv = np.array([400.0, 600.0, 900.0]), np.array([38.0, 45.0, 60.0])
+    for omega in (5.0, 50.0, 188.0):
+        c = RobustTDC.design(np.eye(3), kp, kv, 0.002, observer_bandwidth=omega)
+        for i in range(3):
+            a = np.array([[float(c.f1[i]), 1.0], [float(c.f2[i]) - kp[i], -kv[i]]])
+            assert np.trace(a) == pytest.approx(-2 * omega, rel=1e-12)
+            assert np.linalg.det(a) == pytest.approx(omega**2, rel=1e-12)
+            assert np.allclose(np.linalg.eigvals(a).real, -omega, rtol=1e-6)
