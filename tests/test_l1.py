@@ -43,24 +43,57 @@ def test_frozen_adaptation_without_filter_reduces_to_the_reference_model():
     assert r0 * np.exp(-6 * 0.5) == pytest.approx(r, rel=1e-3)
 
 
-def test_projection_keeps_the_estimates_within_their_bounds_under_a_saturated_input():
-    """A plant whose input saturates at 0.1 N·m cannot follow a 1 rad step: the prediction
-    error grows and Γ = 1e6 drives θ̂ and σ̂ hard, yet |θ̂| ≤ θ_max and |σ̂| ≤ σ_max at every
-    step (exact bounds), and both reach them."""
-    ctrl = build_controller(L1Table(), Unit(), 1e-4)
-    state = ctrl.init(jax.random.key(0))
-    step = jax.jit(lambda c, s, o, r: c.step(s, o, r))
-    q, qd = jnp.zeros(1), jnp.zeros(1)
-    ref = Reference(jnp.ones(1), jnp.zeros(1), jnp.zeros(1))
-    peak_theta = peak_sigma = 0.0
-    for _ in range(3000):
-        state, tau = step(ctrl, state, Measurement.exact(jnp.concatenate([q, qd])), ref)
-        qdd = jnp.clip(tau, -0.1, 0.1) / 0.01
-        q, qd = q + 1e-4 * qd, qd + 1e-4 * qdd
-        peak_theta = max(peak_theta, float(jnp.abs(state.theta).max()))
-        peak_sigma = max(peak_sigma, float(jnp.abs(state.sigma).max()))
-        assert peak_theta <= 50.0 and peak_sigma <= 30.0
-    assert peak_theta == pytest.approx(50.0) and peak_sigma == pytest.approx(30.0)
+def hovakimyan_cao_projection(theta, y, bound, eps):
+    """Hovakimyan & Cao (L1 Adaptive Control Theory, SIAM 2010, Definition B.3) for a vector
+    θ: f(θ) = ((ε + 1) θᵀθ − θ_max²) / (ε θ_max²), ∇f = 2 (ε + 1) θ / (ε θ_max²);
+    Proj(θ, y) = y − ∇f ∇fᵀ y f(θ) / ‖∇f‖² where f > 0 and ∇fᵀ y > 0, else y."""
+    theta, y = np.atleast_1d(theta).astype(float), np.atleast_1d(y).astype(float)
+    f = ((eps + 1) * theta @ theta - bound**2) / (eps * bound**2)
+    grad = 2 * (eps + 1) * theta / (eps * bound**2)
+    if f > 0 and grad @ y > 0:
+        return y - grad * (grad @ y) * f / (grad @ grad)
+    return y
+
+
+@pytest.mark.parametrize(
+    ("theta", "y", "band"),
+    [
+        (10.0, 3.0, "inside"),  # f < 0: y unchanged
+        (-40.0, -2.0, "inside"),
+        (48.5, 3.0, "band"),  # θ_max/√(1+ε) = 47.67 < |θ| ≤ 50: 0 < f ≤ 1, y scaled down
+        (-49.9, -2.0, "band"),
+        (48.5, -3.0, "band"),  # pointing inwards: unchanged
+        (52.0, 3.0, "outside"),  # f > 1: an outgoing y is reversed
+        (-55.0, -1.5, "outside"),
+        (55.0, -1.5, "outside"),  # inwards: unchanged
+    ],
+)
+def test_project_is_hovakimyan_and_caos_operator(theta, y, band):
+    """project() equals the book's Proj (one-dimensional, θ_max = 50, ε = 0.1) to 1e-12 in
+    each region, and differs from y by more than 1 % wherever the book's does (so an
+    identity projection fails)."""
+    from trackctl.controllers.l1 import project
+
+    want = hovakimyan_cao_projection(theta, y, 50.0, 0.1)[0]
+    got = float(project(jnp.array([theta]), jnp.array([y]), jnp.array(50.0), 0.1)[0])
+    assert abs(got - want) <= 1e-12 * max(1.0, abs(want))
+    f = (1.1 * theta**2 - 2500.0) / (0.1 * 2500.0)
+    assert (f < 0) == (band == "inside") and (f > 1) == (band == "outside")
+    if f > 0 and theta * y > 0:
+        assert abs(want - y) > 0.01 * abs(y)
+        assert (want * y < 0) == (band == "outside")
+
+
+def test_project_is_hovakimyan_and_caos_operator_on_a_vector_in_one_dimension_each():
+    """Applied elementwise to four joints at once, project() is the book's operator on each
+    joint's scalar estimate (004 bounds each joint's θ̂_i and σ̂_i separately), 1e-12."""
+    from trackctl.controllers.l1 import project
+
+    theta = np.array([10.0, 48.5, 52.0, -49.0])
+    y = np.array([1.0, 2.0, 3.0, 4.0])
+    got = np.asarray(project(jnp.asarray(theta), jnp.asarray(y), jnp.array(50.0), 0.1))
+    want = [hovakimyan_cao_projection(t, v, 50.0, 0.1)[0] for t, v in zip(theta, y, strict=True)]
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize("gain", [1.0, 40.0])
@@ -112,31 +145,39 @@ def veloce():
     return scenario, p0, runs
 
 
+SEED_SPREAD = 5e-4
+
+
 def test_veloce_runs_differ_between_seeds(veloce):
     """The encoders' count phase is drawn per run (no noise stage): the plan is stochastic
-    and seeds 0 and 7 give different PD metrics."""
+    and seeds 0 and 7 give PD joint RMS that differ by more than SEED_SPREAD (relative; the
+    0.3 s runs measured 1.3e-3: 0.022681 against 0.022651°), not merely in the last bits."""
     _, plan, runs = veloce
     assert plan.stochastic
     rms = runs["pd"].metrics["rms_joint_deg"]
-    assert rms[0] != rms[2]
+    assert abs(rms[0] / rms[2] - 1) > SEED_SPREAD
 
 
 def test_veloce_runs_with_its_keys_and_pins_the_orderings(veloce):
-    """pd, l1 and l1_exact are the scenario's controllers, the published numbers are for the
-    judged ones only (l1_exact is an unjudged variant), PD and L1 run stable with the issue's
-    keys, and the full runs' orderings hold at 0.3 s: on 004's frictionless joints L1 is
-    below PD on the joint RMS by less than 20 % (the claim fails), at the cited friction by
-    more than 20 % (it holds)."""
+    """pd, l1, l1_exact and l1_nominal_gain are the scenario's controllers, the published
+    numbers and claims are for the judged ones only (the two variants are unjudged), PD and
+    L1 run stable with the scenario's keys, and the full runs' orderings hold at 0.3 s: on
+    004's frictionless joints L1 is below PD on the joint RMS by less than 20 % (0.3 s: 11 %;
+    full runs 15 %, the 24 % claim fails), at the cited friction by more than 20 % (0.3 s:
+    23 %; full runs 26 %)."""
     scenario, plan, runs = veloce
-    assert set(plan.controllers) == {"pd", "l1", "l1_exact"}
+    assert set(plan.controllers) == {"pd", "l1", "l1_exact", "l1_nominal_gain"}
     assert plan.controllers["l1_exact"].exact and not plan.controllers["l1"].exact
+    # b = 1/M̂_ii of the nominal model at home (M̂_ii ≈ 0.025 kg·m²); the judged l1 keeps 1
+    gain = np.asarray(plan.controllers["l1_nominal_gain"].input_gain)
+    assert np.all((gain > 30) & (gain < 50)) and float(plan.controllers["l1"].input_gain) == 1
     keys = {"rms_joint_deg", "rms_translation_mm", "rms_rotation_deg"}
     published = scenario.published.values
     assert set(published) == {"pd", "l1"} and all(keys <= set(v) for v in published.values())
-    assert all(c.better != "l1_exact" for c in scenario.published.claims)
+    assert all(c.better in {"l1", "pd"} for c in scenario.published.claims)
     for name, result in runs.items():
         assert np.all(np.isinf(result.diverged_at)), name
         assert keys <= set(result.metrics), name
     joint = {n: r.metrics["rms_joint_deg"] for n, r in runs.items()}
     gain = 1 - joint["l1"][:2] / joint["pd"][:2]
-    assert 0 < gain[0] < 0.2 and gain[1] > 0.2
+    assert 0 < gain[0] < 0.2 < gain[1]
