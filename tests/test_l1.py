@@ -181,3 +181,11 @@ def test_veloce_runs_with_its_keys_and_pins_the_orderings(veloce):
     joint = {n: r.metrics["rms_joint_deg"] for n, r in runs.items()}
     gain = 1 - joint["l1"][:2] / joint["pd"][:2]
     assert 0 < gain[0] < 0.2 < gain[1]
+
+
+def test_plate_mass_sweep_changes_the_plant_and_not_the_nominal_model():
+    """plant.plate_mass replaces M_tp in the plant only: the nominal model states Table I's
+    0.257 kg, so l1_nominal_gain's b = 1/M̂_ii does not see the payload."""
+    scenario = load_named("veloce-l1", ['plant.plate_mass="1.0 kg"'])
+    assert scenario.plant.plate_mass == pytest.approx(1.0)
+    assert scenario.nominal.plate_mass == pytest.approx(0.257)
