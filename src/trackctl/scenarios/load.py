@@ -455,6 +455,8 @@ def scaled(nominal: Any, factor: float) -> Any:
         raise TypeError
     with np.errstate(over="ignore"):  # an overflow is refused when the case is validated
         product = np.asarray(nominal, dtype=float) * factor
+    if product.size == 0:  # an empty list scales to itself; validating the case refuses it
+        return product.tolist()
     return np.vectorize(lambda x: float(f"{x:.12g}"))(product).tolist()
 
 
