@@ -21,6 +21,7 @@ recorded as a failure in the report and the rest carries on: runs already record
 
 from __future__ import annotations
 
+import os
 import time
 import traceback
 from collections.abc import Callable
@@ -472,14 +473,26 @@ def _reproduce_in_workers(
     return [studies[i] for i in range(len(names))]
 
 
+def _exit_with_parent(parent: int, every: float = 1.0) -> None:
+    """End this worker once its parent is gone (a killed ``reproduce`` would otherwise leave
+    it running its scenario to the end); what it recorded stays in its store file, which the
+    next ``reproduce`` into the folder moves in.
+    """
+    while os.getppid() == parent:
+        time.sleep(every)
+    os._exit(1)
+
+
 def _reproduce_part(
     name: str, out_dir: Path, seeds: int, retune: bool
 ) -> tuple[Study, Path, list[str]]:
     """One worker's scenario: its study, the store file it recorded into, its progress."""
+    import threading
     import uuid
 
     from trackctl import jax_cache
 
+    threading.Thread(target=_exit_with_parent, args=(os.getppid(),), daemon=True).start()
     jax_cache.enable()
     events: list[str] = []
     part = out_dir / f".part-{uuid.uuid4().hex}.duckdb"
