@@ -176,14 +176,17 @@ def _record_all(
 
 
 def _seed_verdicts(
-    study: Study, store: results_store.Store, seeds: int, on_event: Callable[[str], None]
+    study: Study,
+    store: results_store.Store,
+    seeds: int,
+    record: bool,
+    on_event: Callable[[str], None],
 ) -> None:
     assert study.scenario is not None and study.plan is not None
     scenario, plan = study.scenario, study.plan
     if not plan.stochastic or seeds <= 1:
         return
     on_event(f"{scenario.name}: {seeds} seeds")
-    record = _shared_chunk(scenario, plan, seeds) is not None
     runs = [
         batch.run(
             [plan] * seeds, c, list(range(seeds)), size=_chunk(seeds), record=record, traces=False
@@ -198,6 +201,11 @@ def _seed_verdicts(
             study.comparisons, _judged(scenario, *_by_controller(runs, s)), strict=True
         ):
             comparison.seeds.append(verdict)
+
+
+def _label(name: str) -> str:
+    """The name a study is reported under before its scenario is loaded: a file's stem."""
+    return Path(name).stem if name.endswith(".toml") else name
 
 
 def _chunk(seeds: int) -> int:
@@ -224,7 +232,11 @@ def _shared_chunk(scenario: Scenario, plan: Plan, seeds: int) -> int | None:
 
 
 def _sensitivity_verdicts(
-    study: Study, store: results_store.Store, seeds: int, on_event: Callable[[str], None]
+    study: Study,
+    store: results_store.Store,
+    seeds: int,
+    record: bool,
+    on_event: Callable[[str], None],
 ) -> None:
     assert study.scenario is not None and study.plan is not None
     scenario = study.scenario
@@ -235,7 +247,6 @@ def _sensitivity_verdicts(
     memo: dict = {}
     plans = [scenarios.build(case, memo) for _, _, case in cases]
     run_seeds = [scenario.seed] * len(plans)
-    record = _shared_chunk(scenario, study.plan, seeds) is not None
     runs = [
         batch.run(plans, c, run_seeds, size=_chunk(seeds), record=record, traces=False)
         for c in study.plan.controllers
@@ -320,7 +331,7 @@ def reproduce_one(
     """
     from trackctl.report.figures import identification_figure, scenario_figures
 
-    label = Path(name).stem if name.endswith(".toml") else name
+    label = _label(name)
     study = Study(name=label)
     start = time.perf_counter()
     try:
@@ -333,6 +344,7 @@ def reproduce_one(
     study.name, study.scenario, study.plan = scenario.name, scenario, plan
     study.seed, study.stochastic = scenario.seed, plan.stochastic
     shared = _shared_chunk(scenario, plan, seeds)
+    recorded = shared is not None
     for controller in plan.controllers:
         try:
             (result,) = run_plan(plan, scenario.seed, [controller], size=shared)
@@ -365,8 +377,11 @@ def reproduce_one(
             )
         )
     for step, what in (
-        (lambda: _seed_verdicts(study, store, seeds, on_event), "the seed runs"),
-        (lambda: _sensitivity_verdicts(study, store, seeds, on_event), "the sensitivity runs"),
+        (lambda: _seed_verdicts(study, store, seeds, recorded, on_event), "the seed runs"),
+        (
+            lambda: _sensitivity_verdicts(study, store, seeds, recorded, on_event),
+            "the sensitivity runs",
+        ),
         (lambda: _retune(study, scenarios.find(name), on_event) if retune else None, "retuning"),
     ):
         try:
@@ -461,7 +476,7 @@ def _reproduce_in_workers(
                     study, part, events = future.result()
                     store.absorb(part)
                 except Exception as exc:  # a lost worker is one study's failure
-                    label = Path(names[i]).stem if names[i].endswith(".toml") else names[i]
+                    label = _label(names[i])
                     study = Study(name=label, failures=[_failure(f"{label}'s worker failed", exc)])
                     events = [f"{label}: failed"]
                 for event in events:
