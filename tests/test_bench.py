@@ -61,7 +61,7 @@ def test_compiled_step_equals_the_step():
     import jax
     import jax.numpy as jnp
 
-    from trackctl.core.realtime import compiled_step
+    from trackctl.core.realtime import HardwareStep, compiled_step
     from trackctl.core.types import Measurement, Reference
     from trackctl.scenarios import build
 
@@ -73,6 +73,28 @@ def test_compiled_step_equals_the_step():
     fast, slow = compiled_step(ctrl)(s0, obs, ref), ctrl.step(s0, obs, ref)
     for a, b in zip(jax.tree_util.tree_leaves(fast), jax.tree_util.tree_leaves(slow), strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-12)
+    # the packed state over three periods against the step applied by hand: PID (all
+    # floating state) and TDC on the flexible arm (an int32 delay counter in its state)
+    from trackctl.scenarios import registry
+
+    flexible = registry.build_example("plant", "flexible_rp")
+    tdc = registry.build_example("controller", "tdc", flexible, 1e-3)
+    n = flexible.n_tracked
+    tdc_ref = Reference(pos=jnp.full(n, 0.1), vel=jnp.full(n, -0.2), acc=jnp.full(n, 0.3))
+    tdc_obs = Measurement.exact(flexible.output(flexible.initial_state(tdc_ref)) + 1e-3)
+    for controller, o, r in ((ctrl, obs, ref), (tdc, tdc_obs, tdc_ref)):
+        step, state = (
+            HardwareStep(controller, jax.random.key(0)),
+            controller.init(jax.random.key(0)),
+        )
+        for k in range(3):
+            moved = Reference(r.pos + 0.01 * k, r.vel, r.acc)
+            state, u = controller.step(state, o, moved)
+            np.testing.assert_allclose(step(o, moved), u, rtol=1e-12, atol=1e-15)
+        for a, b in zip(
+            jax.tree_util.tree_leaves(step.state), jax.tree_util.tree_leaves(state), strict=True
+        ):
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
 
 
 def test_bench_quick_json_has_the_keys(tmp_path, monkeypatch):

@@ -2,16 +2,18 @@
 
     trackctl bench [--quick] [--json]
 
-Everything is measured in one process, after warm-up, over several repeats (median and
-min–max):
+Everything is measured in one process (the step latency in a second one, see 3), after
+warm-up, over several repeats (median and min–max):
 
 1. single closed-loop runs (steps/s): planar2 CTC and PD, the sensing scenario with and
    without its chains, the UR5 under computed torque and the VELOCE L1 loop; compile time
    cold and warm from a temporary persistent compilation cache (the user's is untouched);
 2. batches (arm-steps/s): 1000 planar2 arms with different payloads, vmapped in chunks,
    and 256 UR5 arms with different stiffness in one vmap;
-3. controller step latency: one jitted ``step`` called from Python (median and p99, µs),
-   each controller on its own study's plant and at its sample time;
+3. controller step latency: one ``step`` called from Python through
+   ``core.realtime.HardwareStep`` (median and p99, µs), each controller on its own study's
+   plant and at its sample time, in a fresh process with synchronous dispatch, as a
+   hardware loop's process runs;
 4. anchors in the same run: the planar2 loop as a numpy Python loop and as a numpy batch,
    hand-fused in one JAX ``lax.scan`` and compiled whole by numba (``trackctl.fused_loops``),
    the UR5 loop fused in JAX and as a Python loop around Pinocchio, and the 2-DOF PD loop
@@ -39,7 +41,7 @@ from jax.experimental.compilation_cache import compilation_cache
 
 from trackctl import fused_loops
 from trackctl.core.integrators import whole_periods
-from trackctl.core.realtime import compiled_step
+from trackctl.core.realtime import HardwareStep, synchronous_dispatch
 from trackctl.core.simulate import _closed_loop_jit, closed_loop
 from trackctl.core.types import Measurement, Reference
 from trackctl.errors import FieldError
@@ -493,17 +495,31 @@ def in_loop_step_us(ctrl, state, obs: Measurement, ref: Reference, steps: int = 
 def step_latency(
     calls: int, example_gains: bool = False, in_loop: bool = False
 ) -> dict[str, dict[str, Any]]:
-    """Median and p99 (µs) of one jitted controller ``step`` from Python, per controller.
+    """Median and p99 (µs) of one controller ``step`` called from Python, per controller.
+
+    Measured in a fresh process that first calls ``synchronous_dispatch``, as a hardware
+    loop's process would (``step_latency_here`` does the work; see there).
+    """
+    import multiprocessing
+
+    with multiprocessing.get_context("spawn").Pool(1, initializer=synchronous_dispatch) as pool:
+        return pool.apply(step_latency_here, (calls, example_gains, in_loop))
+
+
+def step_latency_here(
+    calls: int, example_gains: bool = False, in_loop: bool = False
+) -> dict[str, dict[str, Any]]:
+    """``step_latency`` in this process, with whatever dispatch it has.
 
     Every registered controller kind is measured on the plant and at the sample time of the
     first bundled scenario that uses it (``scenario``), as that scenario builds it, or with
     ``example_gains`` from its table's example on that plant where the example fits (the
-    quick bench: no design-time identification runs). It is compiled with ``compiled_step``
-    (the hardware-loop entry point), given that plant's output a little off the reference's
-    start, and each call is timed with ``block_until_ready``. A kind no scenario uses runs
-    on the first example plant that accepts it, at 1 ms. With ``in_loop``, ``in_loop_us`` is
-    the same step's compute inside a scan (``in_loop_step_us``): what the call costs beyond
-    it is the dispatch from Python.
+    quick bench: no design-time identification runs). It is driven by ``HardwareStep``
+    (the hardware-loop entry point: the state held packed between calls), given that
+    plant's output a little off the reference's start, and each call is timed with
+    ``block_until_ready``. A kind no scenario uses runs on the first example plant that
+    accepts it, at 1 ms. With ``in_loop``, ``in_loop_us`` is the same step's compute inside
+    a scan (``in_loop_step_us``): what the call costs beyond it is the dispatch from Python.
     """
     owners = _owners()
     out: dict[str, dict[str, Any]] = {}
@@ -516,14 +532,12 @@ def step_latency(
         ref = Reference(pos=jnp.full(n, 0.01), vel=jnp.full(n, -0.02), acc=jnp.full(n, 0.03))
         start_ref = Reference(jnp.zeros(n), jnp.zeros(n), jnp.zeros(n))
         obs = Measurement.exact(plant.output(plant.initial_state(start_ref)) + 1e-3)
-        step = compiled_step(ctrl)
-        state = ctrl.init(jax.random.key(0))
-        jax.block_until_ready(step(state, obs, ref))
+        step = HardwareStep(ctrl, jax.random.key(0))
+        jax.block_until_ready(step(obs, ref))
         times = []
         for _ in range(calls):
             begin = time.perf_counter_ns()
-            state, u = step(state, obs, ref)
-            jax.block_until_ready(u)
+            jax.block_until_ready(step(obs, ref))
             times.append((time.perf_counter_ns() - begin) / 1e3)
         median, p99 = float(np.median(times)), float(np.percentile(times, 99))
         if in_loop:
