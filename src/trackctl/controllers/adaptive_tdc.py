@@ -108,11 +108,16 @@ class AdaptiveTDC(eqx.Module):
         bounds: tuple[float, float] | jax.Array = (0.2, 5.0),
         rate: float = 1.0,
         acceleration_scale: float = 1.0,
+        kp_scale: float | jax.Array = 1.0,
+        kv_scale: float | jax.Array = 1.0,
     ) -> AdaptiveTDC:
         """Adaptive TDC starting from ``M̄ = scale · gain`` (n, n; kg·m²; ``scale``
         dimensionless, a tuned design input): its diagonal adapts within
         ``bounds`` = [low, high] factors of the start, at ``rate`` times the start per second,
         normalised by ``acceleration_scale`` φ₀ (rad/s²); the off-diagonal part stays.
+        The injected error dynamics are ``K_p = kp_scale · kp`` (1/s²) and
+        ``K_v = kv_scale · kv`` (1/s) (``kp_scale``, ``kv_scale`` dimensionless, default 1:
+        design inputs a tuning swarm moves).
 
         Raises
         ------
@@ -136,8 +141,8 @@ class AdaptiveTDC(eqx.Module):
             high=high * start,
             rate=rate * start,
             scale=acceleration_scale,
-            kp=kp,
-            kv=kv,
+            kp=jnp.asarray(kp_scale, dtype=jnp.float64) * jnp.asarray(kp, dtype=jnp.float64),
+            kv=jnp.asarray(kv_scale, dtype=jnp.float64) * jnp.asarray(kv, dtype=jnp.float64),
             sample_time=sample_time,
         )
 

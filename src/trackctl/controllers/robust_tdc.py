@@ -105,14 +105,22 @@ class RobustTDC(eqx.Module):
         noise_std: float = 1e-4,
         white_std: float = 0.0,
         process_std: tuple[float, float] | jax.Array = (1e-6, 1e-1),
+        scale: float | jax.Array = 1.0,
+        kp_scale: float | jax.Array = 1.0,
+        kv_scale: float | jax.Array = 1.0,
     ) -> RobustTDC:
-        """Eq. 28 with gain ``M̄`` (n, n; kg·m²), ``kp`` (1/s²) and ``kv`` (1/s), the
-        observer's poles at a double ``−observer_bandwidth`` (rad/s): ``F₁ = K_v − 2ω_o``,
-        ``F₂ = K_p − F₁K_v − ω_o²``, and the noise model the filter assumes: AR(1)
+        """Eq. 28 with gain ``M̄ = scale · gain`` (n, n; kg·m²), ``K_p = kp_scale · kp``
+        (1/s²) and ``K_v = kv_scale · kv`` (1/s) (``scale``, ``kp_scale``, ``kv_scale``
+        dimensionless, default 1: design inputs a tuning swarm moves), the observer's poles
+        at a double ``−observer_bandwidth`` (rad/s): ``F₁ = K_v − 2ω_o``,
+        ``F₂ = K_p − F₁K_v − ω_o²`` (with the scaled ``K_p``, ``K_v``), and the noise model
+        the filter assumes: AR(1)
         ``noise_alpha`` and ``noise_std`` (rad), ``white_std`` (rad), process noises
         ``process_std`` of z₁ (rad) and z₂ (rad/s) per period. Traceable.
         """
-        kp, kv = jnp.asarray(kp, dtype=jnp.float64), jnp.asarray(kv, dtype=jnp.float64)
+        kp = jnp.asarray(kp_scale, dtype=jnp.float64) * jnp.asarray(kp, dtype=jnp.float64)
+        kv = jnp.asarray(kv_scale, dtype=jnp.float64) * jnp.asarray(kv, dtype=jnp.float64)
+        gain = jnp.asarray(scale, dtype=jnp.float64) * jnp.asarray(gain, dtype=jnp.float64)
         w = observer_bandwidth
         f1 = kv - 2.0 * w
         n = kp.shape[0]

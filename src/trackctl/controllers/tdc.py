@@ -90,6 +90,30 @@ class TimeDelayControl(eqx.Module):
     kv: Param = param()
     sample_time: Param = param()
 
+    @classmethod
+    def design(
+        cls,
+        gain: jax.Array,
+        kp: jax.Array,
+        kv: jax.Array,
+        sample_time: float,
+        *,
+        scale: float | jax.Array = 1.0,
+        kp_scale: float | jax.Array = 1.0,
+        kv_scale: float | jax.Array = 1.0,
+    ) -> TimeDelayControl:
+        """Eq. 6 with ``M̄ = scale · gain`` (n, n; kg·m²), ``K_p = kp_scale · kp`` (1/s²) and
+        ``K_v = kv_scale · kv`` (1/s); ``scale``, ``kp_scale``, ``kv_scale`` are dimensionless
+        factors (default 1, the table's own values), design inputs a tuning swarm moves.
+        Traceable.
+        """
+        return cls(
+            gain=jnp.asarray(scale, dtype=jnp.float64) * jnp.asarray(gain, dtype=jnp.float64),
+            kp=jnp.asarray(kp_scale, dtype=jnp.float64) * jnp.asarray(kp, dtype=jnp.float64),
+            kv=jnp.asarray(kv_scale, dtype=jnp.float64) * jnp.asarray(kv, dtype=jnp.float64),
+            sample_time=sample_time,
+        )
+
     def init(self, key: jax.Array):
         """``(τ(t − L), q(t − L), q(t − 2L), periods seen)``."""
         n = self.kp.shape[0]

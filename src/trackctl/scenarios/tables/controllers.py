@@ -267,13 +267,15 @@ class Identification(ComponentTable):
     ``duration`` seconds sampled every control period; ``weights`` w_i of eq. 17; ``seed``
     of the swarm; ``reading`` of eq. 15's lost bars: ``abs`` (mean absolute error, by PSO)
     or ``square`` (least squares, solved exactly); eq. 14's ``bound`` ρ_i, ``eigenvalue``
-    (the smallest eigenvalue of M along the task, 001's text) or ``diagonal`` (min M_ii, a
-    second reading), and its ``margin`` δ: ``M̄_i ≤ (2 − δ) ρ_i`` (single-joint scheme).
+    (the smallest eigenvalue of M along the task, 001's text), ``diagonal`` (min M_ii, a
+    second reading) or ``effective`` (min 1/(M⁻¹)_ii, the per-joint effective inertia), and
+    its ``margin`` δ: ``M̄_i ≤ (2 − δ) ρ_i`` (single-joint scheme). A scenario-level
+    ``[identification]`` table sits under every time-delay controller's own.
     """
 
     scheme: Literal["single", "multi"] = "single"
     reading: Literal["abs", "square"] = "abs"
-    bound: Literal["eigenvalue", "diagonal"] = "eigenvalue"
+    bound: Literal["eigenvalue", "diagonal", "effective"] = "eigenvalue"
     margin: Annotated[float, Ge(0), Lt(2)] = tdc_gain.EQ14_MARGIN
     duration: Annotated[Time, Gt(0)]
     weights: list[Annotated[float, Gt(0)]] | None = None
@@ -371,7 +373,9 @@ class TDCGains(ControllerTable):
     nominal ``M(q_d(s))`` averaged over the task, a full matrix, or ``{diagonal_scale = c}``:
     ``c · diag M(q_d(0))``), its ``identification``
     table naming the task span, ``scale`` multiplying it (001's 0.8 M̄, 1.2 M̄), and the
-    injected error dynamics ``kp`` (1/s²) and ``kv`` (1/s).
+    injected error dynamics ``kp`` (1/s²) and ``kv`` (1/s), times ``kp_scale`` and
+    ``kv_scale`` (dimensionless, default 1). ``scale``, ``kp_scale`` and ``kv_scale`` are
+    design inputs, so a tuning swarm moves M̄ and the error dynamics of eq. 7 together.
     """
 
     gain: GainSpec
@@ -379,6 +383,8 @@ class TDCGains(ControllerTable):
     scale: Annotated[float, Gt(0)] = 1.0
     kp: Gains
     kv: Gains
+    kp_scale: Annotated[float, Gt(0)] = 1.0
+    kv_scale: Annotated[float, Gt(0)] = 1.0
 
     example = {"gain": [2.0, 0.5], "kp": 100.0, "kv": 20.0}
 
@@ -454,8 +460,16 @@ class TDCGains(ControllerTable):
         return out
 
     def inputs(self, context: DesignContext) -> dict[str, Any]:
-        """The design's inputs from this table (validated)."""
-        return {"gain": self.gain_matrix(context), **_gains(context, kp=self.kp, kv=self.kv)}
+        """The design's inputs from this table (validated): M̄ unscaled, with ``scale``,
+        ``kp_scale`` and ``kv_scale`` beside it.
+        """
+        return {
+            "gain": self.gain_matrix(context, scaled=False),
+            "scale": self.scale,
+            **_gains(context, kp=self.kp, kv=self.kv),
+            "kp_scale": self.kp_scale,
+            "kv_scale": self.kv_scale,
+        }
 
 
 @register("controller", "tdc")
@@ -466,7 +480,7 @@ class TDCTable(TDCGains):
 
     def design(self, context: DesignContext, inputs: dict[str, Any]) -> TimeDelayControl:
         """The controller designed from ``inputs``."""
-        return TimeDelayControl(sample_time=context.sample_time, **inputs)
+        return TimeDelayControl.design(sample_time=context.sample_time, **inputs)
 
 
 @register("controller", "robust_tdc")
@@ -518,8 +532,6 @@ class AdaptiveTDCTable(TDCGains):
         """The design's inputs from this table (validated)."""
         return {
             **super().inputs(context),
-            "gain": self.gain_matrix(context, scaled=False),
-            "scale": self.scale,
             "bounds": np.asarray(self.bounds),
             "rate": self.rate,
             "acceleration_scale": self.acceleration_scale,
