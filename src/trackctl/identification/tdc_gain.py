@@ -35,6 +35,16 @@ A second reading (``bound = "diagonal"``) takes ``ρ_i = min_s M_ii(q_d(s))``, t
 own inertia; it does not imply eq. 8 (the Rayleigh quotient of ``M⁻¹`` along the
 minimising joint's axis is ``1 / M_ii`` at most, so ``M̄_i = 2 M_ii`` gives an eigenvalue of
 ``M⁻¹M̄`` of at least 2 there) and is kept only as a sensitivity case.
+A third, per-joint reading (``bound = "effective"``) takes ``ρ_i = min_s 1 / (M⁻¹(q_d(s)))_ii``,
+the effective inertia joint ``i`` presents when the other joints are torque-free. It lies
+between the other two, ``λ_min(M) ≤ 1/(M⁻¹)_ii ≤ M_ii`` (Rayleigh quotients of ``M⁻¹`` and
+Cauchy–Schwarz), and it is eq. 8's exact limit for joint ``i`` alone: the Rayleigh quotient
+of ``M̄^½ M⁻¹ M̄^½`` along ``e_i`` is ``M̄_i (M⁻¹)_ii``, so ``M̄_i ≥ 2/(M⁻¹)_ii`` at one sample
+gives an eigenvalue of ``M⁻¹M̄`` of at least 2 there (eq. 8 broken whatever the other
+gains), while ``M̄_i < 2/(M⁻¹)_ii`` for every ``i`` is necessary but not sufficient for eq. 8
+when the joints are coupled (the largest eigenvalue can exceed every diagonal entry). It is
+the widest per-joint box that no single joint's gain already breaks; whether a gain in it
+meets eq. 8 is read off ``spectral_radius_max`` of the run.
 
 001 prints no search box for ``C, G, X``; ours is ``±2 max|τ_i| / max|q̇_d,j|`` (``C``),
 ``±2 max|τ_i| / max|q_d,j|`` (``G``), ``±2 max|τ_i|`` (``X``), and for off-diagonal
@@ -126,15 +136,23 @@ EQ14_MARGIN = 0.05
 
 def inertia_lower_bound(samples: TaskSamples, bound: str = "eigenvalue") -> np.ndarray:
     """Eq. 14's ``ρ_i`` per joint (kg·m²): ``min_s λ_min(M(q_d(s)))`` for every joint
-    (``bound = "eigenvalue"``, 001's text) or ``min_s M_ii(q_d(s))`` (``"diagonal"``, a
-    second reading that does not imply eq. 8).
+    (``bound = "eigenvalue"``, 001's text), ``min_s M_ii(q_d(s))`` (``"diagonal"``, a
+    second reading that does not imply eq. 8) or ``min_s 1 / (M(q_d(s))⁻¹)_ii``
+    (``"effective"``, the per-joint effective inertia: eq. 8's exact limit for each joint
+    alone, necessary but not sufficient for eq. 8; see the module).
     """
     n = samples.inertia.shape[-1]
     if bound == "eigenvalue":
         return np.full(n, np.linalg.eigvalsh(samples.inertia)[..., 0].min())
     if bound == "diagonal":
         return np.diagonal(samples.inertia, axis1=1, axis2=2).min(0)
-    raise FieldError("identification.bound", f"expected 'eigenvalue' or 'diagonal', got {bound!r}")
+    if bound == "effective":
+        inverse = np.linalg.inv(samples.inertia)
+        return (1.0 / np.diagonal(inverse, axis1=1, axis2=2)).min(0)
+    raise FieldError(
+        "identification.bound",
+        f"expected 'eigenvalue', 'diagonal' or 'effective', got {bound!r}",
+    )
 
 
 def gain_bound(samples: TaskSamples, bound: str = "eigenvalue", margin: float = EQ14_MARGIN):
