@@ -427,6 +427,13 @@ def tune_gains(
         Path | None,
         typer.Option(help="Override file to write (default out/tune/NAME-CONTROLLER-METHOD.toml)."),
     ] = None,
+    effort_limit: Annotated[
+        bool,
+        typer.Option(
+            "--effort-limit",
+            help="Reject gains whose peak |input| exceeds the scenario's [published.effort].",
+        ),
+    ] = False,
     as_json: Annotated[
         bool, typer.Option("--json", help="Print one JSON object, nothing else.")
     ] = False,
@@ -446,6 +453,7 @@ def tune_gains(
             tune.parse_objective(objective),
             campaign_file,
             set_ or [],
+            effort_limit=effort_limit,
         )
         with stderr.status(f"tuning {controller} of {name} by {method} ..."):
             result = tune.tune(

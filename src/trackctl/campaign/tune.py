@@ -3,7 +3,10 @@
 The objective is any scalar index the scenario reports (``rms`` by default, or a named one
 such as ``rms_cartesian_mm``) of the scenario's run, or a statistic of it over a campaign's
 cases (``rms:p95`` over 256 payload draws: tuning for robustness, not for one case). An
-unstable run makes the objective +inf.
+unstable run makes the objective +inf, and so, with ``effort_limit``, does a run whose peak
+|input| on any channel exceeds the scenario's ``[published.effort] limit`` (a constraint on
+effort beside the error index: a gain that wins by torques the actuators cannot give is
+rejected, not ranked).
 
 A tuned key is one of the controller's *design inputs* (``ControllerTable.inputs``): the
 numbers its design constructor takes, so a key from which the design derives other values
@@ -52,13 +55,24 @@ class TuneError(ValueError):
 @dataclass(frozen=True)
 class Param:
     """One tuned controller key and its bounds: ``kp=10:2000`` sets one number on every
-    channel, ``kp[1]=10:2000`` the entry of channel 1 (from 0) only.
+    channel, ``kp[1]=10:2000`` the entry of channel 1 (from 0) only; ``kp=10:2000:log``
+    searches ``log(kp)`` uniformly (a dimensionless factor spanning decades: the swarm's
+    uniform start and its moves are then relative, not absolute), bounds positive.
     """
 
     key: str
     low: float
     high: float
     index: int | None = None
+    log: bool = False
+
+    def searched(self, value):
+        """``value`` in the search coordinate (``log`` for a log-scale key)."""
+        return np.log(value) if self.log else value
+
+    def natural(self, value):
+        """A search coordinate back in the key's own units."""
+        return np.exp(value) if self.log else value
 
     @property
     def name(self) -> str:
@@ -67,25 +81,30 @@ class Param:
 
 
 def parse_param(text: str) -> Param:
-    """``"KEY=LOW:HIGH"`` or ``"KEY[i]=LOW:HIGH"`` as a ``Param``.
+    """``"KEY=LOW:HIGH"`` or ``"KEY[i]=LOW:HIGH"``, optionally ending ``:log``, as a
+    ``Param``.
 
     Raises
     ------
     TuneError
-        If ``text`` is not of that form or ``LOW > HIGH``.
+        If ``text`` is not of that form, ``LOW > HIGH``, or a ``:log`` bound is not positive.
     """
-    match = re.fullmatch(r"\s*([A-Za-z_]\w*)(?:\[(\d+)\])?\s*=\s*([^:]+):(.+)", text)
+    match = re.fullmatch(r"\s*([A-Za-z_]\w*)(?:\[(\d+)\])?\s*=\s*([^:]+):([^:]+?)(:log)?\s*", text)
     try:
         if match is None:
             raise ValueError
         low, high = float(match[3]), float(match[4])
     except ValueError:
         raise TuneError(
-            f"--param expects KEY=LOW:HIGH or KEY[i]=LOW:HIGH (e.g. kp=10:2000), got {text!r}"
+            f"--param expects KEY=LOW:HIGH or KEY[i]=LOW:HIGH, optionally :log (e.g. "
+            f"kp=10:2000:log), got {text!r}"
         ) from None
     if not (np.isfinite(low) and np.isfinite(high) and low <= high):
         raise TuneError(f"--param {text!r}: needs finite LOW <= HIGH")
-    return Param(match[1], low, high, None if match[2] is None else int(match[2]))
+    log = match[5] is not None
+    if log and low <= 0:
+        raise TuneError(f"--param {text!r}: a log-scale box needs LOW > 0")
+    return Param(match[1], low, high, None if match[2] is None else int(match[2]), log)
 
 
 STATISTIC = re.compile(r"mean|max|p(\d{1,2}(\.\d+)?)")
@@ -206,6 +225,9 @@ class Problem:
     objective : Objective
     size : int
         Runs per vmapped batch on the host-design path.
+    effort_limit : numpy.ndarray, optional
+        Peak |input| allowed, one value or one per input channel (input units); a run above
+        it on any channel scores +inf. None: no constraint.
     """
 
     source: str
@@ -215,6 +237,7 @@ class Problem:
     cases: tuple[Case, ...]
     objective: Objective
     size: int = 64
+    effort_limit: np.ndarray | None = None
 
     @property
     def low(self) -> np.ndarray:
@@ -225,6 +248,16 @@ class Problem:
     def high(self) -> np.ndarray:
         """Upper bounds of the tuned parameters."""
         return np.array([p.high for p in self.params])
+
+    def searched(self, theta: np.ndarray) -> np.ndarray:
+        """Parameter vectors (rows) in the search coordinates (``log`` where a key is)."""
+        theta = np.asarray(theta, dtype=float)
+        return np.stack([p.searched(theta[..., i]) for i, p in enumerate(self.params)], -1)
+
+    def natural(self, u: np.ndarray) -> np.ndarray:
+        """Search coordinates (rows) back as parameter vectors in the keys' own units."""
+        u = np.asarray(u, dtype=float)
+        return np.stack([p.natural(u[..., i]) for i, p in enumerate(self.params)], -1)
 
     def set_inputs(self, inputs: dict[str, Any], theta: Any) -> dict[str, Any]:
         """The design inputs with the tuned ones set from ``theta`` (numpy or traced)."""
@@ -252,9 +285,17 @@ class Problem:
             out[f"controllers.{quoted(self.controller)}.{key}"] = values
         return out
 
+    def _admissible(self, diverged_at, peak, xp=np):
+        """Stable runs, and with ``effort_limit`` within it on every input channel."""
+        ok = xp.isinf(diverged_at)
+        if self.effort_limit is not None:
+            ok = ok & xp.all(peak <= xp.asarray(self.effort_limit), axis=-1)
+        return ok
+
     def _objective_of(self, result: RunResult) -> np.ndarray:
         values = result.metrics[self.objective.metric]
-        return np.where(np.isinf(result.diverged_at), values, np.inf)
+        peak = np.asarray(result.per_channel["command"]["peak_abs_input"])
+        return np.where(self._admissible(result.diverged_at, peak), values, np.inf)
 
     def evaluate_as_written(self) -> float:
         """The objective of the scenario's own controller (as written)."""
@@ -335,7 +376,9 @@ class Problem:
                 diverged_at, indices, _ = loop_indices(
                     (plant, controller, traj, sensor, act, x0), key, timing, metrics
                 )
-                return jnp.where(jnp.isinf(diverged_at), indices.composite[metric], jnp.inf)
+                peak = indices.per_channel["command"]["peak_abs_input"]
+                ok = self._admissible(diverged_at, peak, xp=jnp)
+                return jnp.where(ok, indices.composite[metric], jnp.inf)
 
             return jax.vmap(one)(dynamic, keys)
 
@@ -437,16 +480,19 @@ def tune(
     start = problem.start()
     if method == "pso":
         result = optim.minimize(
-            problem.evaluate,
-            problem.low,
-            problem.high,
+            lambda u: problem.evaluate(problem.natural(u)),
+            problem.searched(problem.low),
+            problem.searched(problem.high),
             seed=seed,
             particles=particles,
             iterations=200 if iterations is None else iterations,
-            initial=start,
+            initial=problem.searched(start),
         )
-        best, history, evaluations = result.best, result.history, result.evaluations
+        best = np.clip(problem.natural(result.best), problem.low, problem.high)
+        history, evaluations = result.history, result.evaluations
     elif method == "grad":
+        if any(p.log for p in problem.params):
+            raise TuneError("a :log box is searched by --method pso only")
         found = optim.descend(
             problem.value_and_grad(),
             problem.low,
@@ -501,9 +547,12 @@ def problem_for(
     objective: Objective,
     campaign_path=None,
     overrides: list[str] | None = None,
+    effort_limit: bool = False,
 ) -> Problem:
     """The tuning problem of a scenario's controller, on the scenario's own run or on every
-    case of a campaign file (whose ``[set]``, grid and draws apply to this scenario).
+    case of a campaign file (whose ``[set]``, grid and draws apply to this scenario); with
+    ``effort_limit``, a candidate above the scenario's ``[published.effort] limit`` on any
+    input channel scores +inf.
 
     Raises
     ------
@@ -511,7 +560,8 @@ def problem_for(
         For a bad scenario, campaign file or override.
     TuneError
         For a controller the scenario does not have, no parameter, a key that is not one of
-        the controller's design inputs, or an index the scenario does not compute.
+        the controller's design inputs, an index the scenario does not compute, or
+        ``effort_limit`` on a scenario without ``[published.effort]``.
     """
     from trackctl.campaign import spec
     from trackctl.scenarios import find, load
@@ -556,6 +606,14 @@ def problem_for(
             f"--objective: {objective.metric!r} is not an index of {scenario.name}; one of "
             f"{', '.join(known)}"
         )
+    limit = None
+    if effort_limit:
+        effort = scenario.published.effort
+        if effort is None:
+            raise TuneError(
+                f"{path.name}: --effort-limit needs a [published.effort] limit in the scenario"
+            )
+        limit = np.asarray(effort.limit, dtype=float)
     return Problem(
         source=source,
         scenario_name=scenario.name,
@@ -563,6 +621,7 @@ def problem_for(
         params=tuple(params),
         cases=tuple(cases),
         objective=objective,
+        effort_limit=limit,
     )
 
 

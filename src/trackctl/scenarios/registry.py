@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Literal
 
 from annotated_types import Ge, Gt, MinLen
-from pydantic import AfterValidator, BaseModel, ConfigDict
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
 from trackctl.core.protocols import (
     FlexibleLink,
@@ -149,7 +149,10 @@ class Tuned(ComponentTable):
     tuned controller of a study gets the same), ``objective`` (an index, with a statistic
     over seeds: ``rms``, ``rms_cartesian_mm``), ``seed`` (the training run's seed),
     ``params`` (each tuned design input and its ``[low, high]`` box; ``kp[1]`` for one
-    channel) and ``particles`` (PSO). ``trackctl reproduce --retune`` reruns it.
+    channel), ``particles`` (PSO), ``log`` (the params searched on a log scale, PSO: a
+    factor spanning decades) and ``effort_limit`` (true: a candidate whose peak |input| on
+    any channel exceeds the scenario's ``[published.effort] limit`` is rejected, its
+    objective +inf). ``trackctl reproduce --retune`` reruns it.
     """
 
     method: Literal["pso", "grad"]
@@ -158,6 +161,24 @@ class Tuned(ComponentTable):
     seed: Annotated[int, Ge(0)] = 0
     params: Annotated[dict[str, Annotated[tuple[float, float], AfterValidator(_box)]], MinLen(1)]
     particles: Annotated[int, Ge(2)] = 30
+    log: list[str] = Field(default_factory=list)
+    effort_limit: bool = False
+
+    @model_validator(mode="after")
+    def _log_keys(self) -> Tuned:
+        for key in self.log:
+            if key not in self.params:
+                raise ValueError(f"log names {key!r}, not one of params ({', '.join(self.params)})")
+            if self.params[key][0] <= 0:
+                raise ValueError(f"log-scale {key!r} needs a box with low > 0")
+        return self
+
+    def param_texts(self) -> list[str]:
+        """Each param as ``trackctl tune --param`` takes it (``KEY=LOW:HIGH[:log]``)."""
+        return [
+            f"{k}={lo}:{hi}" + (":log" if k in self.log else "")
+            for k, (lo, hi) in self.params.items()
+        ]
 
     def iterations(self) -> int:
         """PSO iterations (after the initial swarm) or gradient steps within the budget."""
