@@ -261,7 +261,7 @@ def _retune(study: Study, path: Path, on_event: Callable[[str], None]) -> None:
             continue
         tuned = table.tuned
         on_event(f"{scenario.name}/{name}: retuning ({tuned.budget} evaluations)")
-        params = [tune.parse_param(f"{k}={lo}:{hi}") for k, (lo, hi) in tuned.params.items()]
+        params = [tune.parse_param(text) for text in tuned.param_texts()]
         problem = tune.problem_for(
             str(path),
             name,
@@ -269,6 +269,7 @@ def _retune(study: Study, path: Path, on_event: Callable[[str], None]) -> None:
             tune.parse_objective(tuned.objective),
             None,
             [f"seed={tuned.seed}"],
+            effort_limit=tuned.effort_limit,
         )
         found = tune.tune(
             problem,
@@ -287,10 +288,10 @@ def _retune(study: Study, path: Path, on_event: Callable[[str], None]) -> None:
         same_objective = abs(found.objective_after - objective_committed) <= 1e-5 * scale
         command = (
             f"trackctl tune {scenario.name} --controller {name} "
-            + " ".join(f"--param {k}={lo}:{hi}" for k, (lo, hi) in tuned.params.items())
+            + " ".join(f"--param {text}" for text in tuned.param_texts())
             + f" --method {tuned.method} --particles {tuned.particles}"
             f" --iterations {tuned.iterations()} --seed {tuned.seed} --set seed={tuned.seed}"
-            f" --objective {tuned.objective}"
+            f" --objective {tuned.objective}" + (" --effort-limit" if tuned.effort_limit else "")
         )
         study.retune.append(
             Retune(

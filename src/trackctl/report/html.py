@@ -180,13 +180,14 @@ def _gains(name: str, cfg: Any, scenario: Any) -> str:
     """Where a controller's gains come from: the paper, a stated choice, or tuning."""
     tuned = getattr(cfg, "tuned", None)
     if tuned is not None:
-        params = " ".join(f"--param {k}={lo}:{hi}" for k, (lo, hi) in tuned.params.items())
+        params = " ".join(f"--param {text}" for text in tuned.param_texts())
         return (
             f"tuned: {tuned.method}, budget {tuned.budget} evaluations, objective "
             f"{tuned.objective}, training seed {tuned.seed} (trackctl tune {scenario.name} "
             f"--controller {name} {params} --method {tuned.method} --particles "
             f"{tuned.particles} --iterations {tuned.iterations()} --seed {tuned.seed} "
-            f"--set seed={tuned.seed} --objective {tuned.objective})"
+            f"--set seed={tuned.seed} --objective {tuned.objective}"
+            f"{' --effort-limit' if tuned.effort_limit else ''})"
         )
     return getattr(cfg, "gains_source", None) or "as written in the scenario"
 
