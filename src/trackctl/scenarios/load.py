@@ -363,6 +363,42 @@ def _check_tuned(scenario: Scenario) -> None:
         )
 
 
+def inherit_identification(top: ScenarioFile, source: str) -> dict[str, dict[str, Any]]:
+    """The controller tables with the scenario-level ``[identification]`` table under each
+    one that has an ``identification`` key (the time-delay controllers), the controller's
+    own ``identification`` keys overriding it: one key (``identification.margin``) then
+    moves every gain identified from the task together.
+
+    Raises
+    ------
+    ScenarioError
+        If ``[identification]`` has an unknown key or a bad value (named under
+        ``identification``), or a controller's own ``identification`` is not a table.
+    """
+    shared = top.identification
+    if shared is None:
+        return top.controllers
+    from trackctl.scenarios.tables.controllers import Identification
+
+    validate_table(Identification, {"duration": 1.0, **shared}, source, "identification")
+    out: dict[str, dict[str, Any]] = {}
+    for name, table in top.controllers.items():
+        try:
+            cls = registry.lookup("controller", str(table.get("kind")))
+        except KeyError:
+            cls = None
+        if cls is None or "identification" not in cls.model_fields:
+            out[name] = table
+            continue
+        own = table.get("identification", {})
+        if not isinstance(own, dict):
+            raise ScenarioError(
+                source, f"controllers.{name}.identification", f"expected a table, got {own!r}"
+            )
+        out[name] = {**table, "identification": {**shared, **own}}
+    return out
+
+
 def validate(raw: dict[str, Any], source: str, sensitivity: bool = True) -> Scenario:
     """Validate a scenario table (after overrides) into a ``Scenario``.
 
@@ -387,7 +423,7 @@ def validate(raw: dict[str, Any], source: str, sensitivity: bool = True) -> Scen
     parts["nominal"] = component("plant", nominal_table, source, "nominal")
     controllers = {
         name: component("controller", table, source, f"controllers.{name}")
-        for name, table in top.controllers.items()
+        for name, table in inherit_identification(top, source).items()
     }
     scenario = Scenario(
         source=source,
@@ -401,6 +437,7 @@ def validate(raw: dict[str, Any], source: str, sensitivity: bool = True) -> Scen
         state_bound=top.state_bound,
         assumptions=top.assumptions,
         controllers=controllers,
+        identification=top.identification,
         metrics=top.metrics,
         study=top.study,
         published=top.published,

@@ -23,6 +23,11 @@ A scenario file (TOML) has these top-level keys::
     [controllers.NAME]         kind + gains, one table per compared controller, with
                                optional gains_source (where the gains come from) or
                                tuned = {...} (how a baseline's gains were tuned)
+    [identification]           optional, shared by every time-delay controller: its keys
+                               (scheme, reading, bound, margin, duration, ...) sit under
+                               each controller's own identification table, which may
+                               override them, so one --set or sensitivity key
+                               (identification.margin) moves every identified gain
     [metrics]                  final_window (s) for final_max
     study                      the paper file it reproduces (papers/NNN_....txt); a
                                scenario with a study is a paper scenario, one without a demo
@@ -205,6 +210,7 @@ class ScenarioFile(Strict):
     sensor: dict[str, Any] = Field(default_factory=dict)
     actuator: dict[str, Any] = Field(default_factory=dict)
     controllers: Annotated[dict[Name, dict[str, Any]], MinLen(1)]
+    identification: dict[str, Any] | None = None
     metrics: MetricsConfig = Field(default_factory=MetricsConfig)
     study: str | None = None
     published: Published = Field(default_factory=Published)
@@ -237,6 +243,7 @@ class Scenario(Strict):
     sensor: ChainConfig
     actuator: ChainConfig
     controllers: dict[str, ComponentTable]
+    identification: dict[str, Any] | None = None
     metrics: MetricsConfig
     study: str | None
     published: Published
