@@ -572,6 +572,14 @@ def problem_for(
         raise TuneError(
             f"{path.name}: no controller {controller!r}; it has {', '.join(scenario.controllers)}"
         )
+    limit = None
+    if effort_limit:
+        effort = scenario.published.effort
+        if effort is None:
+            raise TuneError(
+                f"{path.name}: --effort-limit needs a [published.effort] limit in the scenario"
+            )
+        limit = np.asarray(effort.limit, dtype=float)
     if not params:
         raise TuneError("give at least one --param KEY=LOW:HIGH")
     names = [p.name for p in params]
@@ -606,14 +614,6 @@ def problem_for(
             f"--objective: {objective.metric!r} is not an index of {scenario.name}; one of "
             f"{', '.join(known)}"
         )
-    limit = None
-    if effort_limit:
-        effort = scenario.published.effort
-        if effort is None:
-            raise TuneError(
-                f"{path.name}: --effort-limit needs a [published.effort] limit in the scenario"
-            )
-        limit = np.asarray(effort.limit, dtype=float)
     return Problem(
         source=source,
         scenario_name=scenario.name,
