@@ -1,6 +1,7 @@
 """001's robust and adaptive time-delay control, its offline gain identification, and the
 four industrial-arm scenarios (short runs; the full runs are the report's)."""
 
+import dataclasses
 import json
 
 import equinox as eqx
@@ -119,18 +120,33 @@ def test_adaptive_tdc_keeps_its_gain_within_the_projection_bounds():
     assert np.all(gain >= np.array([0.5, 1.0])) and np.all(gain <= np.array([1.5, 3.0]))
 
 
-def test_adaptive_updates_product_carries_the_noise_of_shared_samples():
-    """The MIT step multiplies the miss ξ (with q̈(t − L)) by φ (with q̈(t − 2L)); both
-    central differences use q(t − L) and q(t − 2L). With white position noise σ and no
-    motion, E[q̈(t − L) q̈(t − 2L)] = −4σ²/L⁴ (Monte Carlo over 200 000 draws, 3 %): a bias
-    of the update that does not depend on the gain."""
-    from trackctl.controllers.tdc import central_acceleration
+def test_adaptive_update_carries_the_noise_of_shared_samples():
+    """AdaptiveTDC.step itself, on white position noise σ and no motion (reference 0,
+    K_p = K_v = 0, so u = 0 and the miss is ξ = −q̈(t − L), the regressor φ = −q̈(t − 2L)):
+    the first update (the fourth period) moves M̄ by γ T ξ φ / (φ₀² + φ²). Both central
+    differences use q(t − L) and q(t − 2L), so E[ξ φ] = −4σ²/L⁴ whatever M̄ is; with φ₀ =
+    1e4 rad/s² (φ² / φ₀² < 1e-5) the mean update over 100 000 noise draws, divided by
+    γ T / φ₀², is −4σ²/L⁴ to 3 % (Monte Carlo: the estimate's relative standard error is
+    about 1.2 %): the update is biased downwards by noise alone."""
+    sigma, period, gamma, phi0 = 1e-5, 0.002, 1e6, 1e4
+    ctrl = AdaptiveTDC(
+        coupling=jnp.zeros((1, 1)), initial_gain=jnp.array([1.0]), low=jnp.array([0.0]),
+        high=jnp.array([2.0]), rate=jnp.array([gamma]), scale=phi0, kp=jnp.zeros(1),
+        kv=jnp.zeros(1), sample_time=period,
+    )  # fmt: skip
+    ref = Reference(pos=jnp.zeros(1), vel=jnp.zeros(1), acc=jnp.zeros(1))
 
-    sigma, period = 1e-5, 0.002
-    noise = sigma * np.random.default_rng(0).normal(size=(4, 200_000))
-    acc1 = central_acceleration(noise[0], noise[1], noise[2], period)
-    acc2 = central_acceleration(noise[1], noise[2], noise[3], period)
-    assert np.mean(acc1 * acc2) == pytest.approx(-4 * sigma**2 / period**4, rel=0.03)
+    def first_update(noise):
+        state = ctrl.init(jax.random.key(0))
+        for k in range(4):
+            obs = Measurement.exact(jnp.array([noise[k], 0.0]))
+            state, _ = ctrl.step(state, obs, ref)
+        return state.gain[0] - 1.0
+
+    noise = sigma * np.random.default_rng(0).normal(size=(100_000, 4))
+    updates = np.asarray(jax.jit(jax.vmap(first_update))(jnp.asarray(noise)))
+    mean_product = updates.mean() / (gamma * period / phi0**2)
+    assert mean_product == pytest.approx(-4 * sigma**2 / period**4, rel=0.03)
 
 
 TDC_KINDS = {"tdc", "robust_tdc", "adaptive_tdc"}
@@ -270,3 +286,53 @@ def test_robust_tdc_design_places_the_observer_error_poles_at_a_double_minus_ome
             assert np.trace(a) == pytest.approx(-2 * omega, rel=1e-12)
             assert np.linalg.det(a) == pytest.approx(omega**2, rel=1e-12)
             assert np.allclose(np.linalg.eigvals(a).real, -omega, rtol=1e-6)
+
+
+def test_shared_identification_table_moves_every_gain_controller_together():
+    """A top-level [identification] sits under each time-delay controller's own table:
+    ``--set identification.margin=0.2`` reaches every identified gain of
+    industrial-tdc-gain (their own keys, as reading, still apply); an unknown key or a bad
+    value of the shared table is one ScenarioError naming ``identification.<key>``."""
+    from trackctl.errors import ScenarioError
+
+    scenario = load_named("industrial-tdc-gain", ["identification.margin=0.2"])
+    tdcs = {k: v for k, v in scenario.controllers.items() if v.kind in TDC_KINDS}
+    assert tdcs and all(v.identification.margin == 0.2 for v in tdcs.values())
+    assert scenario.controllers["gain_identified_ls"].identification.reading == "square"
+    assert scenario.controllers["gain_identified"].identification.reading == "abs"
+    for bad, key in (("identification.margn=0.2", "margn"), ("identification.margin=3", "margin")):
+        with pytest.raises(ScenarioError, match=f"identification.{key}") as err:
+            load_named("industrial-tdc-gain", [bad])
+        assert "\n" not in str(err.value)
+
+
+def test_tuning_with_an_effort_limit_rejects_gains_above_it():
+    """``effort_limit``: a candidate whose peak |torque| on any joint exceeds the limit
+    scores +inf. On industrial-tdc-gain's gain_0.8 (0.2 s) kp_scale = 1 scores finite with
+    no limit and +inf with a limit of 1e-9 N·m on joint 2 alone (1e9 on joint 1), through
+    the compiled swarm path; the rule itself keeps a peak equal to its limit and rejects
+    one above it on one channel, or a diverged run; ``effort_limit=True`` reads
+    ``[published.effort] limit`` and is refused, naming it, where a scenario has none."""
+    from trackctl.campaign import tune
+
+    params = [tune.Param("kp_scale", 0.5, 2.0, log=True)]
+    over = ["duration=0.2", "metrics.final_window=0.1", 'identification.duration="2 s"']
+    free = tune.problem_for(
+        "industrial-tdc-gain", "gain_0.8", params, tune.Objective("rms"), None, over
+    )
+    assert free.effort_limit is None
+    assert np.isfinite(free.evaluate(np.array([[1.0]]))[0])
+    limited = dataclasses.replace(free, effort_limit=np.array([1e9, 1e-9]))
+    assert np.isinf(limited.evaluate(np.array([[1.0]]))[0])
+    rule = dataclasses.replace(free, effort_limit=np.array([150.0, 28.0]))
+    peaks = np.array([[150.0, 28.0], [150.0, 28.0 + 1e-9], [151.0, 1.0], [1.0, 1.0]])
+    diverged = np.array([np.inf, np.inf, np.inf, 0.1])
+    assert rule._admissible(diverged, peaks).tolist() == [True, False, False, False]
+    read = tune.problem_for(
+        "industrial-tdc-gain", "gain_0.8", params, tune.Objective("rms"), None, over,
+        effort_limit=True,
+    )  # fmt: skip
+    np.testing.assert_array_equal(read.effort_limit, [150.0, 150.0])
+    with pytest.raises(tune.TuneError, match="published.effort"):
+        tune.problem_for("planar2-ctc", "pd", [tune.Param("kp", 1, 2)], tune.Objective(),
+                         None, ["duration=0.2"], effort_limit=True)  # fmt: skip

@@ -43,18 +43,26 @@ def test_tdc_error_is_first_order_in_the_delay_and_absorbs_the_payload_error():
 
 
 def test_tdc_stability_and_the_gain_condition_of_eq_8():
-    """‖I − M⁻¹ M̄‖₂ < 1 (001 eq. 8) is sufficient, not necessary. At q(0): the full M̄ meets
-    it (norm ~0) and is stable; diag(3.0, 0.8) breaks it badly (5.6) and diverges;
-    diag(1.0, 0.3) also breaks it (1.6) yet stays stable."""
+    """Eq. 8 read as the spectral radius ρ(I − M⁻¹M̄) (its M̄^½-weighted norm,
+    trackctl.identification.tdc_stability), with M at q(0): the full M̄ ≈ M meets it
+    (ρ ≈ 0) and is stable; diag(3.0, 0.8) breaks it (ρ ≈ 4.24) and diverges; diag(1.0, 0.3)
+    meets it (ρ ≈ 0.94; tolerances 0.01) and is stable, although its plain 2-norm is 1.6 > 1
+    (M⁻¹M̄ is not normal): the 2-norm reading would wrongly call it a violation."""
+    from trackctl.identification import tdc_stability
+
     model = build(load_named("planar2-ctc")).nominal
     m = np.asarray(model.mass_matrix(np.zeros(2)))
-    cases = ((FULL_GAIN, "ok", 1e-3), ("[3.0, 0.8]", "unstable", 5.5), ("[1.0, 0.3]", "ok", 1.6))
-    for gain, expected, norm_expected in cases:
+    cases = ((FULL_GAIN, "ok", 0.0), ("[3.0, 0.8]", "unstable", 4.24), ("[1.0, 0.3]", "ok", 0.94))
+    for gain, expected, radius_expected in cases:
         g = np.asarray(json.loads(gain))
         g = g if g.ndim == 2 else np.diag(g)
-        norm = np.linalg.norm(np.eye(2) - np.linalg.solve(m, g), 2)
-        assert norm == pytest.approx(norm_expected, abs=0.1)
+        radius = float(tdc_stability.spectral_radius(m[None], g)[0])
+        step = np.eye(2) - np.linalg.solve(m, g)
+        assert radius == pytest.approx(np.abs(np.linalg.eigvals(step)).max(), rel=1e-9)
+        assert radius == pytest.approx(radius_expected, abs=0.01)
+        assert (radius < 1.0) == (expected == "ok")
         assert rms_of(tdc(gain), "tdc")[0] == expected
+    assert np.linalg.norm(np.eye(2) - np.linalg.solve(m, np.diag([1.0, 0.3])), 2) > 1.0
 
 
 def test_feedforward_is_exact_on_a_matched_model():

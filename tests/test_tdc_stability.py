@@ -152,6 +152,37 @@ def test_the_diagonal_reading_of_eq_14_can_break_eq_8():
         assert bool(radius > 1.0 + 1e-6) is above, reading
 
 
+def test_effective_reading_of_eq_14_is_the_per_joint_inverse_inertia():
+    """The per-joint reading ρ_i = min_s 1/(M(q_s)⁻¹)_ii equals numpy.linalg.inv's over 60
+    random SPD samples (rtol 1e-12) and lies between the eigenvalue and the diagonal
+    readings, λ_min ≤ ρ_i ≤ min_s M_ii; it is eq. 8's limit for each joint alone: at the
+    minimising sample a gain with only M̄_i = 2ρ_i (others 1e-9 ρ) gives an eigenvalue of
+    I − M⁻¹M̄ of −1 (1e-6), and 1.01 × that breaks eq. 8 (ρ > 1)."""
+    rng = np.random.default_rng(7)
+    inertia = random_spd(rng, 4, 60)
+    samples = tdc_gain.TaskSamples(*(np.zeros((60, 4)),) * 4, inertia)
+    rho = tdc_gain.inertia_lower_bound(samples, "effective")
+    inverse = np.linalg.inv(inertia)
+    expected = np.array([(1.0 / inverse[:, i, i]).min() for i in range(4)])
+    np.testing.assert_allclose(rho, expected, rtol=1e-12)
+    lam_min = np.linalg.eigvalsh(inertia)[:, 0].min()
+    diag_min = np.diagonal(inertia, axis1=1, axis2=2).min(0)
+    assert np.all(rho >= lam_min * (1 - 1e-12)) and np.all(rho <= diag_min * (1 + 1e-12))
+    for i in range(4):
+        s_min = int(np.argmin(1.0 / inverse[:, i, i]))
+        for factor, broken in ((1.0, False), (1.01, True)):
+            gain = np.full(4, 1e-9 * rho[i])
+            gain[i] = 2.0 * rho[i] * factor
+            step = np.eye(4) - np.linalg.solve(inertia[s_min], np.diag(gain))
+            eig = np.real(np.linalg.eigvals(step))
+            if broken:
+                assert np.abs(eig).max() > 1.0 + 1e-4, i
+            else:
+                assert eig.min() == pytest.approx(-1.0, abs=1e-6), i
+    with pytest.raises(Exception, match="effective"):
+        tdc_gain.inertia_lower_bound(samples, "bogus")
+
+
 def test_least_squares_refuses_rank_deficient_regressors():
     """A joint that never moves makes [q̈_d, q̇_d, q_d, 1] rank deficient: both schemes raise
     one FieldError naming ``identification`` instead of returning a meaningless fit."""
