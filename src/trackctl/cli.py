@@ -404,7 +404,8 @@ def tune_gains(
     name: Annotated[str, typer.Argument(help="Bundled scenario name or path to a .toml file.")],
     controller: Annotated[str, typer.Option(help="The scenario's controller to tune.")],
     param: Annotated[
-        list[str], typer.Option(help="A tuned key and its bounds: KEY=LOW:HIGH (repeat).")
+        list[str],
+        typer.Option(help="A tuned key and its bounds: KEY=LOW:HIGH, KEY=LOW:HIGH:log (repeat)."),
     ],
     method: Annotated[str, typer.Option(help="pso (swarm) or grad (gradient).")] = "pso",
     objective: Annotated[
