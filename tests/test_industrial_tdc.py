@@ -307,32 +307,33 @@ def test_shared_identification_table_moves_every_gain_controller_together():
 
 
 def test_tuning_with_an_effort_limit_rejects_gains_above_it():
-    """``effort_limit``: a candidate whose peak |torque| on any joint exceeds the limit
-    scores +inf. On industrial-tdc-gain's gain_0.8 (0.2 s) kp_scale = 1 scores finite with
-    no limit and +inf with a limit of 1e-9 N·m on joint 2 alone (1e9 on joint 1), through
-    the compiled swarm path; the rule itself keeps a peak equal to its limit and rejects
-    one above it on one channel, or a diverged run; ``effort_limit=True`` reads
-    ``[published.effort] limit`` and is refused, naming it, where a scenario has none."""
+    """``effort_limit``: a candidate whose peak |torque| on any joint exceeds the scenario's
+    ``[published.effort] limit`` scores +inf. Plain TDC on planar2-ctc (0.2 s): kp_scale = 1
+    scores finite with no limit and +inf, through the compiled swarm path, with a limit of
+    1e-9 N·m on joint 2 alone (1e9 on joint 1) read from ``[published.effort]``; the rule
+    keeps a peak equal to its limit and rejects one above it on one channel, or a diverged
+    run; ``effort_limit=True`` is refused, naming the table, where a scenario has none."""
     from trackctl.campaign import tune
 
+    law = 'controllers.tdc={kind="tdc", gain=[[9.42, 4.01], [4.01, 1.97]], kp=400.0, kv=40.0}'
+    over = ["duration=0.2", "metrics.final_window=0.1", law]
     params = [tune.Param("kp_scale", 0.5, 2.0, log=True)]
-    over = ["duration=0.2", "metrics.final_window=0.1", 'identification.duration="2 s"']
-    free = tune.problem_for(
-        "industrial-tdc-gain", "gain_0.8", params, tune.Objective("rms"), None, over
-    )
+
+    def problem(*extra, limit=False):
+        return tune.problem_for(
+            "planar2-ctc", "tdc", params, tune.Objective("rms"), None, [*over, *extra],
+            effort_limit=limit,
+        )  # fmt: skip
+
+    free = problem()
     assert free.effort_limit is None
     assert np.isfinite(free.evaluate(np.array([[1.0]]))[0])
-    limited = dataclasses.replace(free, effort_limit=np.array([1e9, 1e-9]))
+    limited = problem("published.effort={limit=[1e9, 1e-9]}", limit=True)
+    np.testing.assert_array_equal(limited.effort_limit, [1e9, 1e-9])
     assert np.isinf(limited.evaluate(np.array([[1.0]]))[0])
     rule = dataclasses.replace(free, effort_limit=np.array([150.0, 28.0]))
     peaks = np.array([[150.0, 28.0], [150.0, 28.0 + 1e-9], [151.0, 1.0], [1.0, 1.0]])
     diverged = np.array([np.inf, np.inf, np.inf, 0.1])
     assert rule._admissible(diverged, peaks).tolist() == [True, False, False, False]
-    read = tune.problem_for(
-        "industrial-tdc-gain", "gain_0.8", params, tune.Objective("rms"), None, over,
-        effort_limit=True,
-    )  # fmt: skip
-    np.testing.assert_array_equal(read.effort_limit, [150.0, 150.0])
     with pytest.raises(tune.TuneError, match="published.effort"):
-        tune.problem_for("planar2-ctc", "pd", [tune.Param("kp", 1, 2)], tune.Objective(),
-                         None, ["duration=0.2"], effort_limit=True)  # fmt: skip
+        problem(limit=True)
