@@ -404,7 +404,8 @@ def tune_gains(
     name: Annotated[str, typer.Argument(help="Bundled scenario name or path to a .toml file.")],
     controller: Annotated[str, typer.Option(help="The scenario's controller to tune.")],
     param: Annotated[
-        list[str], typer.Option(help="A tuned key and its bounds: KEY=LOW:HIGH (repeat).")
+        list[str],
+        typer.Option(help="A tuned key and its bounds: KEY=LOW:HIGH, KEY=LOW:HIGH:log (repeat)."),
     ],
     method: Annotated[str, typer.Option(help="pso (swarm) or grad (gradient).")] = "pso",
     objective: Annotated[
@@ -427,6 +428,13 @@ def tune_gains(
         Path | None,
         typer.Option(help="Override file to write (default out/tune/NAME-CONTROLLER-METHOD.toml)."),
     ] = None,
+    effort_limit: Annotated[
+        bool,
+        typer.Option(
+            "--effort-limit",
+            help="Reject gains whose peak |input| exceeds the scenario's [published.effort].",
+        ),
+    ] = False,
     as_json: Annotated[
         bool, typer.Option("--json", help="Print one JSON object, nothing else.")
     ] = False,
@@ -446,6 +454,7 @@ def tune_gains(
             tune.parse_objective(objective),
             campaign_file,
             set_ or [],
+            effort_limit=effort_limit,
         )
         with stderr.status(f"tuning {controller} of {name} by {method} ..."):
             result = tune.tune(
