@@ -1,7 +1,16 @@
-"""Declaring physical parameters on component pytrees."""
+"""Declaring physical parameters on component pytrees.
+
+Parameter fields convert their values to JAX arrays. Inside ``host_leaves()`` they convert
+to read-only numpy arrays instead: a campaign builds its thousands of cases that way, since
+making a JAX array costs tens of microseconds and a numpy array well under one, and the
+compiled loop receives the same numbers either way.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
+from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
 import equinox as eqx
@@ -20,9 +29,34 @@ accepts any array-like (numbers, lists, numpy arrays), which ``param()`` convert
 checkers see the constructor argument as ``Any``."""
 
 
+_HOST = contextvars.ContextVar("trackctl_host_leaves", default=False)
+
+
+@contextlib.contextmanager
+def host_leaves() -> Iterator[None]:
+    """Within this block, parameter fields hold read-only numpy arrays, not JAX arrays.
+
+    Values, shapes and dtypes are those of the JAX arrays the fields hold otherwise; a
+    value that is already a JAX array (a tracer, a design computed with ``jnp``) stays one.
+    """
+    token = _HOST.set(True)
+    try:
+        yield
+    finally:
+        _HOST.reset(token)
+
+
+def _convert(value: Any, np_dtype: Any, jnp_dtype: Any):
+    if _HOST.get() and not isinstance(value, jax.Array):
+        array = np.array(value, dtype=np_dtype)
+        array.flags.writeable = False
+        return array
+    return jnp.asarray(value, dtype=jnp_dtype)
+
+
 def as_float64(value: Any):
     """Convert a parameter to a float64 array (a pytree leaf that ``vmap`` can batch)."""
-    return jnp.asarray(value, dtype=jnp.float64)
+    return _convert(value, np.float64, jnp.float64)
 
 
 def param(default: Any = None):
@@ -40,7 +74,7 @@ def param(default: Any = None):
 
 def as_bool(value: Any):
     """Convert a flag parameter (masks) to a bool array."""
-    return jnp.asarray(value, dtype=bool)
+    return _convert(value, np.bool_, bool)
 
 
 def bool_param():
@@ -50,7 +84,7 @@ def bool_param():
 
 def as_int32(value: Any):
     """Convert an integer parameter (counts, lags in periods) to an int32 array."""
-    return jnp.asarray(value, dtype=jnp.int32)
+    return _convert(value, np.int32, jnp.int32)
 
 
 def int_param():
