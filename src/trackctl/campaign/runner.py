@@ -20,8 +20,10 @@ from trackctl.campaign.record import open_campaign, record_batch
 from trackctl.campaign.spec import Campaign
 from trackctl.campaign.summary import summarize
 
-DEFAULT_BATCH = 32
-"""Cases per vmapped batch (ARCHITECTURE.md: chunks of 16–64 arms run fastest on CPU)."""
+DEFAULT_BATCH = 256
+"""Cases per vmapped batch. With only the varied leaves batched, the planar2 payload loop
+ran 1.5× faster per arm in chunks of 256 than of 32 on the 2-core machine (the per-kernel
+cost of a period is shared by more arms); a killed campaign loses at most one batch."""
 
 DATABASE = "results.duckdb"
 
@@ -29,6 +31,11 @@ DATABASE = "results.duckdb"
 def plan(campaign: Campaign, done: set[tuple[int, str]], size: int) -> list[BatchTask]:
     """Batches of the runs not in ``done``: cases grouped by the controllers they still need,
     ``size`` cases per batch, in case order.
+
+    Every batch of a group is vmapped at one width, ``size`` or the group's number of cases
+    where that is smaller, so a group's batches share one compiled loop per controller (a
+    last, partial batch is padded to that width) and a small campaign is not padded to
+    ``size``.
     """
     by_need: dict[tuple[str, ...], list[CaseTask]] = {}
     for case in campaign.cases:
@@ -41,7 +48,7 @@ def plan(campaign: Campaign, done: set[tuple[int, str]], size: int) -> list[Batc
             source=campaign.path.name,
             controllers=need,
             cases=tuple(cases[i : i + size]),
-            size=size,
+            size=min(size, len(cases)),
         )
         for need, cases in by_need.items()
         for i in range(0, len(cases), size)
