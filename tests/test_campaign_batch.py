@@ -116,6 +116,30 @@ def test_numpy_leaves_that_disagree_turn_the_fast_build_off(tmp_path, monkeypatc
     assert not any(np.ndarray in leaf_types(p, "ctc") for p in plans)
 
 
+def test_numpy_leaves_that_change_a_structure_turn_the_fast_build_off(tmp_path, monkeypatch):
+    grid = (
+        '[grid]\n"sensor.lag" = [{kind = "lag", periods = [1], probabilities = [1.0]}, '
+        '{kind = "lag", periods = [1, 2], probabilities = [0.5, 0.5]}]\n'
+    )
+    task = campaign_task(tmp_path, draws=3, grid=grid)
+    original = campaign_batch._layout
+    calls = {"n": 0}
+
+    def layout(plan, controllers):
+        # every numpy-leaf plan of the second lag table claims a structure of its own
+        calls["n"] += 1
+        key = original(plan, controllers)
+        lag = np.shape(jax.tree_util.tree_leaves(plan.sensor)[0])
+        host = any(isinstance(x, np.ndarray) for x in jax.tree_util.tree_leaves(plan.plant))
+        return (key, "numpy") if host and lag != (1,) else key
+
+    monkeypatch.setattr(campaign_batch, "_layout", layout)
+    plans = build_cases(task)
+    second = [p for p in plans if np.shape(jax.tree_util.tree_leaves(p.sensor)[0]) != (1,)]
+    assert second and not any(np.ndarray in leaf_types(p, "ctc") for p in second)
+    assert_same(evaluate(task), per_case(task))
+
+
 def test_a_partial_batch_reuses_the_compiled_loop(tmp_path):
     path = tmp_path / "fast.toml"
     path.write_text(PAYLOAD.format(draws=7, grid=""))

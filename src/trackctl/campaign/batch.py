@@ -11,7 +11,8 @@ Cases that differ only in numbers are built cheaply: the first case is built as 
 run`` builds it, and again with numpy leaves (``trackctl.core.params.host_leaves``); when the
 two agree bit for bit, the other cases are built with numpy leaves too, and each is kept only
 if its structure (tree, shapes, dtypes, static fields, timing, indices) is one a JAX-leaf
-build was seen to give; any other case is built as ``trackctl run`` builds it. The runs are
+build was seen to give; any other case is built as ``trackctl run`` builds it (and if that
+build's structure is not the numpy one's, the rest of the batch is built so too). The runs are
 vmapped over the leaves that differ between cases only (``shared_leaves``).
 """
 
@@ -138,9 +139,11 @@ def build_cases(task: BatchTask) -> list[Plan]:
                 plans.append(cheap)
                 continue
             plan = build(scenario, memo)
-            if cheap is not None and _layout(plan, task.controllers) == _layout(
-                cheap, task.controllers
-            ):
-                trusted.add(_layout(plan, task.controllers))
+            if cheap is not None:
+                layout = _layout(plan, task.controllers)
+                if layout == _layout(cheap, task.controllers):
+                    trusted.add(layout)
+                else:  # numpy leaves change this scenario's structure: stop trying them
+                    host = False
             plans.append(plan)
     return plans
