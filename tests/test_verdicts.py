@@ -136,6 +136,27 @@ def test_effort_flags_the_winner_of_a_failed_claim(tmp_path):
     assert failed.effort.startswith("ctc needs more than the paper's actuators give")
 
 
+
+def test_effort_is_flagged_on_every_seed_and_sensitivity_value(tmp_path):
+    """The effort flag is judged on each seed's and each sensitivity value's runs, not on
+    the stated run alone: with a limit no controller meets, every judged verdict is flagged."""
+    extra = (
+        "\n[published.effort]\nlimit = [1e-3, 1e-3]\n"
+        '[[published.claims]]\ntext = "CTC below PD"\nmetric = "rms"\n'
+        'better = "ctc"\nworse = "pd"\n'
+        '[[sensitivity]]\nkey = "plant.payload"\nvalues = ["1.1 kg"]\nreason = "a test"\n'
+    )
+    path = shortened(tmp_path, "planar2-sensing", extra, duration="0.3 s")
+    (study,), _ = reproduce([str(path)], tmp_path / "o", seeds=2)
+    claim = next(c for c in study.comparisons if c.claim.text == "CTC below PD")
+    judged = [v.holds is not None for v in claim.seeds]
+    assert all(judged) and len(claim.seed_effort) == 2
+    assert all("needs more than the paper's actuators give" in e for e in claim.seed_effort)
+    assert claim.to_json()["effort_over_limit_on_seeds"] == "2/2"
+    (case,) = claim.sensitivity
+    assert case.verdict.holds is not None and "needs more than" in case.effort
+    assert "needs more than" in claim.to_json()["sensitivity"][0]["effort"]
+
 TUNED_PD = """
 name = "tuned-pd"
 sample_time = "1 ms"

@@ -161,6 +161,13 @@ def _by_controller(results: list[RunResult], i: int = 0):
     return status, metrics
 
 
+def _peaks(results: list[RunResult], i: int = 0) -> dict[str, list[float] | None]:
+    """Each controller's per-input peak applied input in run ``i``."""
+    return {
+        r.controller: r.per_channel_of(i).get("command", {}).get("peak_abs_input") for r in results
+    }
+
+
 def _record_all(
     store: results_store.Store,
     study: str,
@@ -196,11 +203,16 @@ def _seed_verdicts(
     cases = [("seed", s, scenario) for s in range(seeds)]
     _record_all(store, scenario.name, "seed", cases, runs)
     study.seeds = seeds
+    units = plan.plant.signal_units()["input"]
     for s in range(seeds):
+        peaks = _peaks(runs, s)
         for comparison, verdict in zip(
             study.comparisons, _judged(scenario, *_by_controller(runs, s)), strict=True
         ):
             comparison.seeds.append(verdict)
+            comparison.seed_effort.append(
+                effort_flag(verdict.claim, verdict, scenario.published.effort, peaks, units)
+            )
 
 
 def _label(name: str) -> str:
@@ -252,13 +264,16 @@ def _sensitivity_verdicts(
         for c in study.plan.controllers
     ]
     _record_all(store, scenario.name, "sensitivity", cases, runs)
+    units = study.plan.plant.signal_units()["input"]
     for i, (key, value, _) in enumerate(cases):
         status, metrics = _by_controller(runs, i)
+        peaks = _peaks(runs, i)
         study.sensitivity.append((key, value, metrics))
         for comparison, verdict in zip(
             study.comparisons, _judged(scenario, status, metrics), strict=True
         ):
-            comparison.sensitivity.append(SensitivityVerdict(key, value, verdict))
+            effort = effort_flag(verdict.claim, verdict, scenario.published.effort, peaks, units)
+            comparison.sensitivity.append(SensitivityVerdict(key, value, verdict, effort))
 
 
 def _retune(study: Study, path: Path, on_event: Callable[[str], None]) -> None:
@@ -363,10 +378,7 @@ def reproduce_one(
         if identification is not None:
             study.figures.append(identification)
     status, metrics = _by_controller(study.results)
-    peaks = {
-        r.controller: (r.per_channel_of().get("command", {}).get("peak_abs_input"))
-        for r in study.results
-    }
+    peaks = _peaks(study.results)
     units = plan.plant.signal_units()["input"]
     for verdict in _judged(scenario, status, metrics):
         study.comparisons.append(

@@ -127,6 +127,7 @@ class SensitivityVerdict:
     key: str
     value: Any
     verdict: Verdict
+    effort: str = ""
 
 
 @dataclass
@@ -147,6 +148,8 @@ class Comparison:
     sensitivity : list of SensitivityVerdict
     effort : str
         Empty, or why the winner's effort is beyond the paper's actuators.
+    seed_effort : list of str
+        ``effort`` on each run seed, in the order of ``seeds``.
     """
 
     claim: Claim
@@ -155,6 +158,7 @@ class Comparison:
     seeds: list[Verdict] = field(default_factory=list)
     sensitivity: list[SensitivityVerdict] = field(default_factory=list)
     effort: str = ""
+    seed_effort: list[str] = field(default_factory=list)
 
     @property
     def holds_on_seeds(self) -> str | None:
@@ -162,6 +166,15 @@ class Comparison:
         if not self.seeds:
             return None
         return f"{sum(v.holds is True for v in self.seeds)}/{len(self.seeds)}"
+
+    @property
+    def effort_over_limit_on_seeds(self) -> str | None:
+        """``"k/N"``: the seeds on which the winner drove the plant beyond the paper's
+        actuators, of those run; None with one seed.
+        """
+        if not self.seeds:
+            return None
+        return f"{sum(bool(e) for e in self.seed_effort)}/{len(self.seeds)}"
 
     def to_json(self) -> dict[str, Any]:
         """The comparison as ``trackctl reproduce --json`` prints it."""
@@ -176,12 +189,14 @@ class Comparison:
             "measured": _finite_pair(self.stated.measured),
             "verdict": self.stated.word,
             "holds_on_seeds": self.holds_on_seeds,
+            "effort_over_limit_on_seeds": self.effort_over_limit_on_seeds,
             "sensitivity": [
                 {
                     "key": s.key,
                     "value": s.value,
                     "verdict": s.verdict.word,
                     "measured": _finite_pair(s.verdict.measured),
+                    **({"effort": s.effort} if s.effort else {}),
                 }
                 for s in self.sensitivity
             ],

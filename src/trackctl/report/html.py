@@ -203,7 +203,10 @@ def _sensitivity_view(study) -> list[dict[str, Any]]:
             rows.append(
                 {
                     "text": comparison.claim.text,
-                    "cells": [(v.verdict.word, v.verdict.detail) for v in cells],
+                    "cells": [
+                        (v.verdict.word, f"{v.verdict.detail}{'; ' + v.effort if v.effort else ''}")
+                        for v in cells
+                    ],
                     "holding": sum(v.verdict.holds is True for v in cells),
                     "count": len(cells),
                 }
