@@ -308,7 +308,10 @@ def campaign(
         str | None, typer.Option(help="Ray cluster address (default: a local Ray instance).")
     ] = None,
     workers: Annotated[int, typer.Option(help="Local worker processes (1: this one).")] = 1,
-    batch: Annotated[int, typer.Option(help="Cases per vmapped batch.")] = 32,
+    batch: Annotated[
+        int | None,
+        typer.Option(help="Cases per vmapped batch [default: runner.DEFAULT_BATCH, 256]."),
+    ] = None,
     as_json: Annotated[
         bool, typer.Option("--json", help="Print one JSON object, nothing else.")
     ] = False,
@@ -333,6 +336,7 @@ def campaign(
     from trackctl.store import StoreError, open_store_checked
     from trackctl.store import open as open_store
 
+    batch = runner.DEFAULT_BATCH if batch is None else batch
     if batch < 1 or workers < 1:
         _fail("--batch and --workers must be at least 1")
     try:
