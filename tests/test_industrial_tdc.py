@@ -337,3 +337,33 @@ def test_tuning_with_an_effort_limit_rejects_gains_above_it():
     assert rule._admissible(diverged, peaks).tolist() == [True, False, False, False]
     with pytest.raises(tune.TuneError, match="published.effort"):
         problem(limit=True)
+
+
+@pytest.mark.parametrize(
+    "name", ["industrial-tdc-circle", "industrial-tdc-line", "industrial-tdc-load"]
+)
+def test_every_claim_threshold_is_the_judged_statistic_on_001s_tables(name):
+    """Each ``by_at_least`` is ``1 − better/worse`` (as ``verdicts`` judges it) on 001's own
+    entries, rounded down to 2 digits: for ``rms_cartesian_mm`` the root-sum-square of the
+    table's x, y, z (mm), for ``mean_rms_joint_rad`` the mean of its joint RMS (rad); the
+    TOML's value must equal it to 1e-12 and its text must print the percentage."""
+    scenario = load_named(name)
+    values = scenario.published.values
+    judged = 0
+    for claim in scenario.published.claims:
+        if getattr(claim, "by_at_least", None) is None:
+            continue
+        b, w = values[claim.better], values[claim.worse]
+        if claim.metric == "rms_cartesian_mm":
+            bb, ww = (np.sqrt(sum(v[f"rms_{a}_mm"] ** 2 for a in "xyz")) for v in (b, w))
+        else:
+            assert claim.metric == "mean_rms_joint_rad"
+            bb, ww = (float(np.mean(v["rms_joint_rad"])) for v in (b, w))
+        reduction = 1.0 - bb / ww
+        assert claim.by_at_least == pytest.approx(np.floor(100 * reduction) / 100, abs=1e-12)
+        assert f"= {100 * reduction:.1f} %, rounded down to {100 * claim.by_at_least:.0f} %" in (
+            claim.text
+        )
+        judged += 1
+    assert judged == (0 if name == "industrial-tdc-load" else 4)
+
