@@ -367,3 +367,30 @@ def test_every_claim_threshold_is_the_judged_statistic_on_001s_tables(name):
         judged += 1
     assert judged == (0 if name == "industrial-tdc-load" else 4)
 
+
+def test_feedforward_wrist_factors_scale_only_the_named_joints():
+    """``wrist_kp_scale`` / ``wrist_kv_scale`` multiply only the listed joints' gains on top of
+    ``kp_scale`` / ``kv_scale`` (1e-12); a bad or repeated index is one error naming ``wrist``."""
+    from trackctl.controllers.feedforward import DynamicFeedforward
+    from trackctl.errors import FieldError, ScenarioError
+
+    kp, kv = np.array([400.0, 600.0, 300.0, 2.0, 0.5]), np.array([38.0, 45.0, 30.0, 0.2, 0.05])
+    ff = DynamicFeedforward.design(
+        None, kp, kv, kp_scale=2.0, kv_scale=3.0, wrist=(3, 4), wrist_kp_scale=10.0,
+        wrist_kv_scale=5.0,
+    )  # fmt: skip
+    np.testing.assert_allclose(np.asarray(ff.kp), 2.0 * kp * [1, 1, 1, 10, 10], rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(ff.kv), 3.0 * kv * [1, 1, 1, 5, 5], rtol=1e-12)
+    plain = DynamicFeedforward.design(None, kp, kv, wrist_kp_scale=10.0)
+    np.testing.assert_allclose(np.asarray(plain.kp), kp, rtol=1e-12)
+    with pytest.raises(FieldError, match="wrist"):
+        DynamicFeedforward.design(None, kp, kv, wrist=(5,))
+    with pytest.raises(FieldError, match="wrist"):
+        DynamicFeedforward.design(None, kp, kv, wrist=(3, 3))
+    with pytest.raises(FieldError, match="wrist_kp_scale"):
+        DynamicFeedforward.design(None, kp, kv, wrist=(3,), wrist_kp_scale=-1.0)
+    scenario = load_named("industrial-tdc-load", ["controllers.feedforward.wrist=[3, 7]"])
+    from trackctl.scenarios.build import build
+
+    with pytest.raises((FieldError, ScenarioError), match=r"wrist.*0\.\.4.*\[7\]"):
+        build(scenario)

@@ -546,7 +546,9 @@ class AdaptiveTDCTable(TDCGains):
 class FeedforwardTable(ControllerTable):
     """``DynamicFeedforward``: nominal Newton–Euler torques on the reference plus PD with
     ``kp`` (N·m/rad) and ``kv`` (N·m·s/rad), each times ``kp_scale`` / ``kv_scale`` (dimensionless;
-    the design inputs a tuning swarm moves).
+    the design inputs a tuning swarm moves); the joints listed in ``wrist`` (0-based joint
+    indices, default none) have their gains further times ``wrist_kp_scale`` /
+    ``wrist_kv_scale`` (dimensionless, default 1).
     """
 
     kind: Literal["feedforward"] = "feedforward"
@@ -554,16 +556,28 @@ class FeedforwardTable(ControllerTable):
     kv: Gains
     kp_scale: Annotated[float, Gt(0)] = 1.0
     kv_scale: Annotated[float, Gt(0)] = 1.0
+    wrist: list[int] = []
+    wrist_kp_scale: Annotated[float, Gt(0)] = 1.0
+    wrist_kv_scale: Annotated[float, Gt(0)] = 1.0
 
     requires = (RIGID,)
     example = {"kp": [400.0, 200.0], "kv": [40.0, 20.0]}
 
     def inputs(self, context: DesignContext) -> dict[str, Any]:
         """The design's inputs from this table (validated)."""
+        n = _joints(context)
+        bad = [i for i in self.wrist if not 0 <= i < n]
+        if bad:
+            raise FieldError("wrist", f"joint indices must be in 0..{n - 1}, got {bad}")
+        if len(set(self.wrist)) != len(self.wrist):
+            raise FieldError("wrist", f"lists a joint twice: {self.wrist}")
         return {
             **_gains(context, kp=self.kp, kv=self.kv),
             "kp_scale": self.kp_scale,
             "kv_scale": self.kv_scale,
+            "wrist": tuple(self.wrist),
+            "wrist_kp_scale": self.wrist_kp_scale,
+            "wrist_kv_scale": self.wrist_kv_scale,
         }
 
     def design(self, context: DesignContext, inputs: dict[str, Any]) -> DynamicFeedforward:
