@@ -337,3 +337,60 @@ def test_tuning_with_an_effort_limit_rejects_gains_above_it():
     assert rule._admissible(diverged, peaks).tolist() == [True, False, False, False]
     with pytest.raises(tune.TuneError, match="published.effort"):
         problem(limit=True)
+
+
+@pytest.mark.parametrize(
+    "name", ["industrial-tdc-circle", "industrial-tdc-line", "industrial-tdc-load"]
+)
+def test_every_claim_threshold_is_the_judged_statistic_on_001s_tables(name):
+    """Each ``by_at_least`` is ``1 − better/worse`` (as ``verdicts`` judges it) on 001's own
+    entries, rounded down to 2 digits: for ``rms_cartesian_mm`` the root-sum-square of the
+    table's x, y, z (mm), for ``mean_rms_joint_rad`` the mean of its joint RMS (rad); the
+    TOML's value must equal it to 1e-12 and its text must print the percentage."""
+    scenario = load_named(name)
+    values = scenario.published.values
+    judged = 0
+    for claim in scenario.published.claims:
+        if getattr(claim, "by_at_least", None) is None:
+            continue
+        b, w = values[claim.better], values[claim.worse]
+        if claim.metric == "rms_cartesian_mm":
+            bb, ww = (np.sqrt(sum(v[f"rms_{a}_mm"] ** 2 for a in "xyz")) for v in (b, w))
+        else:
+            assert claim.metric == "mean_rms_joint_rad"
+            bb, ww = (float(np.mean(v["rms_joint_rad"])) for v in (b, w))
+        reduction = 1.0 - bb / ww
+        assert claim.by_at_least == pytest.approx(np.floor(100 * reduction) / 100, abs=1e-12)
+        assert f"= {100 * reduction:.1f} %, rounded down to {100 * claim.by_at_least:.0f} %" in (
+            claim.text
+        )
+        judged += 1
+    assert judged == (0 if name == "industrial-tdc-load" else 4)
+
+
+def test_feedforward_wrist_factors_scale_only_the_named_joints():
+    """``wrist_kp_scale`` / ``wrist_kv_scale`` multiply only the listed joints' gains on top of
+    ``kp_scale`` / ``kv_scale`` (1e-12); a bad or repeated index is one error naming ``wrist``."""
+    from trackctl.controllers.feedforward import DynamicFeedforward
+    from trackctl.errors import FieldError, ScenarioError
+
+    kp, kv = np.array([400.0, 600.0, 300.0, 2.0, 0.5]), np.array([38.0, 45.0, 30.0, 0.2, 0.05])
+    ff = DynamicFeedforward.design(
+        None, kp, kv, kp_scale=2.0, kv_scale=3.0, wrist=(3, 4), wrist_kp_scale=10.0,
+        wrist_kv_scale=5.0,
+    )  # fmt: skip
+    np.testing.assert_allclose(np.asarray(ff.kp), 2.0 * kp * [1, 1, 1, 10, 10], rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(ff.kv), 3.0 * kv * [1, 1, 1, 5, 5], rtol=1e-12)
+    plain = DynamicFeedforward.design(None, kp, kv, wrist_kp_scale=10.0)
+    np.testing.assert_allclose(np.asarray(plain.kp), kp, rtol=1e-12)
+    with pytest.raises(FieldError, match="wrist"):
+        DynamicFeedforward.design(None, kp, kv, wrist=(5,))
+    with pytest.raises(FieldError, match="wrist"):
+        DynamicFeedforward.design(None, kp, kv, wrist=(3, 3))
+    with pytest.raises(FieldError, match="wrist_kp_scale"):
+        DynamicFeedforward.design(None, kp, kv, wrist=(3,), wrist_kp_scale=-1.0)
+    scenario = load_named("industrial-tdc-load", ["controllers.feedforward.wrist=[3, 7]"])
+    from trackctl.scenarios.build import build
+
+    with pytest.raises((FieldError, ScenarioError), match=r"wrist.*0\.\.4.*\[7\]"):
+        build(scenario)
