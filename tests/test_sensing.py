@@ -4,7 +4,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy import stats
 
@@ -87,11 +87,15 @@ def test_ar1_fit_recovers_alpha_and_sigma():
 
 @settings(max_examples=200, deadline=None)
 @given(st.floats(-20, 20), st.integers(16, 1 << 16))
+@example(np.pi, 10209)
 def test_quantization_error_is_at_most_half_a_count(y, counts):
     q = QuantizerTable(counts_per_revolution=counts).build(_Plant, 1e-3)
     meas = q.step(None, Sample.exact(jnp.array([y, -y, y, 3.0])), 0.0, None)[1]
     count = 2 * np.pi / counts
-    assert np.all(np.abs(np.asarray(meas.value[:2]) - [y, -y]) <= count / 2 * (1 + 1e-12))
+    # at a tie (y = π with an odd count: y / count = k + ½) the error is half a count plus
+    # the rounding of k · count near |y|: a few units in the last place of y
+    slack = 8 * np.spacing(max(abs(y), 1.0))
+    assert np.all(np.abs(np.asarray(meas.value[:2]) - [y, -y]) <= count / 2 + slack)
     assert float(meas.value[2]) == y and float(meas.value[3]) == 3.0, "rate channels untouched"
     steps = np.asarray(meas.value[:2]) / count
     np.testing.assert_allclose(steps, np.round(steps), atol=1e-9)
