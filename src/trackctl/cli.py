@@ -436,7 +436,10 @@ def tune_gains(
         bool,
         typer.Option(
             "--effort-limit",
-            help="Reject gains whose peak |input| exceeds the scenario's [published.effort].",
+            help=(
+                "Reject gains whose peak |input| exceeds the limit of the scenario's "
+                "published.effort table."
+            ),
         ),
     ] = False,
     as_json: Annotated[
