@@ -136,7 +136,6 @@ def test_effort_flags_the_winner_of_a_failed_claim(tmp_path):
     assert failed.effort.startswith("ctc needs more than the paper's actuators give")
 
 
-
 def test_effort_is_flagged_on_every_seed_and_sensitivity_value(tmp_path):
     """The effort flag is judged on each seed's and each sensitivity value's runs, not on
     the stated run alone: with a limit no controller meets, every judged verdict is flagged."""
@@ -156,6 +155,7 @@ def test_effort_is_flagged_on_every_seed_and_sensitivity_value(tmp_path):
     (case,) = claim.sensitivity
     assert case.verdict.holds is not None and "needs more than" in case.effort
     assert "needs more than" in claim.to_json()["sensitivity"][0]["effort"]
+
 
 TUNED_PD = """
 name = "tuned-pd"
