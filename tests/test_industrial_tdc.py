@@ -107,6 +107,47 @@ def test_robust_tdc_tracks_an_unknown_inertia_and_bias():
     assert np.abs(errors[500:]).max() < 1e-3
 
 
+def test_robust_tdc_filtered_velocity_beats_the_backward_difference_under_noise():
+    """Eqs. 24-27 under the noise they model (AR(1) α = 0.8, σ_η = 1e-5 rad, white 1e-5 rad)
+    on the reference model of the test above: with the filter's process noise on z₂ at
+    1e-2 rad/s per period, its velocity z₂ is nearer the true velocity than the backward
+    difference of the measured positions (RMS over 1-3 s; measured 0.0069 / 0.0074 against
+    0.0083 / 0.0087 rad/s, so at least 8 % lower on each joint), while tracking holds to
+    1e-3 rad. At the tuned 001 scenarios' ~0.13 the two are within 1 %."""
+    ctrl = RobustTDC(
+        gain=jnp.diag(jnp.array([1.0, 2.0])), kp=jnp.array([400.0, 400.0]),
+        kv=jnp.array([40.0, 40.0]), f1=jnp.array([-60.0, -60.0]),
+        f2=jnp.array([400.0 + 60 * 40 - 2500.0] * 2), alpha=jnp.array([0.8, 0.8]),
+        noise_std=jnp.array([1e-5, 1e-5]), white_std=jnp.array([1e-5, 1e-5]),
+        process_std=jnp.array([1e-6, 1e-2]), sample_time=0.002,
+    )  # fmt: skip
+    rng = np.random.default_rng(0)
+    state, step = ctrl.init(jax.random.key(0)), eqx.filter_jit(ctrl.step)
+    q, qd, w, previous, T = np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2), 0.002
+    filtered, differenced, errors = [], [], []
+    for k in range(1500):
+        s = np.array([2.0, 3.0]) * k * T
+        ref = Reference(
+            pos=jnp.asarray(0.1 * np.sin(s)),
+            vel=jnp.asarray(0.1 * np.array([2.0, 3.0]) * np.cos(s)),
+            acc=jnp.asarray(-0.1 * np.array([4.0, 9.0]) * np.sin(s)),
+        )
+        w = 0.8 * w + 1e-5 * rng.standard_normal(2)
+        measured = q + w + 1e-5 * rng.standard_normal(2)
+        state, tau = step(state, Measurement.exact(jnp.asarray(np.r_[measured, qd])), ref)
+        if k > 500:
+            filtered.append(np.asarray(state.z2_prev) - qd)
+            differenced.append((measured - previous) / T - qd)
+            errors.append(np.asarray(ref.pos) - q)
+        previous = measured
+        a = (np.asarray(tau) - np.array([3.0, -2.0])) / (1.3 * np.array([1.0, 2.0]))
+        q, qd = q + T * qd + 0.5 * T**2 * a, qd + T * a
+    filtered_rms = np.sqrt(np.mean(np.square(filtered), 0))
+    differenced_rms = np.sqrt(np.mean(np.square(differenced), 0))
+    assert np.all(filtered_rms < 0.92 * differenced_rms)
+    assert np.abs(errors).max() < 1e-3
+
+
 def test_adaptive_tdc_keeps_its_gain_within_the_projection_bounds():
     """A huge adaptation rate drives M̄ to its bounds, never past them (exact bounds)."""
     ctrl = AdaptiveTDC(
