@@ -113,7 +113,7 @@ def test_robust_tdc_filtered_velocity_beats_the_backward_difference_under_noise(
     1e-2 rad/s per period, its velocity z₂ is nearer the true velocity than the backward
     difference of the measured positions (RMS over 1-3 s; measured 0.0069 / 0.0074 against
     0.0083 / 0.0087 rad/s, so at least 8 % lower on each joint), while tracking holds to
-    1e-3 rad. At the tuned 001 scenarios' ~0.13 the two are within 1 %."""
+    1e-3 rad. At 0.1, near the tuned 001 scenarios' 0.13, the two are within 1 %."""
     ctrl = RobustTDC(
         gain=jnp.diag(jnp.array([1.0, 2.0])), kp=jnp.array([400.0, 400.0]),
         kv=jnp.array([40.0, 40.0]), f1=jnp.array([-60.0, -60.0]),
