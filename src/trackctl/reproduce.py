@@ -470,14 +470,21 @@ def _reproduce_in_workers(
     jobs: int,
 ) -> list[Study]:
     """``reproduce_one`` of each name in ``jobs`` worker processes (spawned: a forked child
-    would inherit JAX's threads mid-flight); each finished part is moved into ``store``.
+    would inherit JAX's threads mid-flight), a fresh one for each study; each finished part
+    is moved into ``store``.
+
+    A worker kept for study after study holds every loop it compiled: the whole demo in two
+    long-lived workers ran out of memory for LLVM's code sections after 11 min, 19 studies
+    in, and the broken pool took the remaining 12 studies with it.
     """
     import concurrent.futures
     import multiprocessing
 
     studies: dict[int, Study] = {}
     context = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(jobs, mp_context=context) as pool:
+    with concurrent.futures.ProcessPoolExecutor(
+        jobs, mp_context=context, max_tasks_per_child=1
+    ) as pool:
         futures = {
             pool.submit(_reproduce_part, name, out_dir, seeds, retune): i
             for i, name in enumerate(names)
