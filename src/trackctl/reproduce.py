@@ -22,6 +22,7 @@ recorded as a failure in the report and the rest carries on: runs already record
 from __future__ import annotations
 
 import os
+import pickle
 import time
 import traceback
 from collections.abc import Callable
@@ -533,6 +534,10 @@ def _reproduce_part(
     part = out_dir / f".part-{uuid.uuid4().hex}.duckdb"
     with results_store.open(part) as store:
         study = reproduce_one(name, store, out_dir, events.append, seeds=seeds, retune=retune)
+    try:
+        pickle.dumps(study.plan)
+    except (TypeError, pickle.PicklingError):  # a plant holding a library's handles (MuJoCo)
+        study.plan = None  # stays here; the report then shows no design artifacts for it
     return study, part, events
 
 
