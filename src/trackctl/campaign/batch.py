@@ -78,11 +78,10 @@ def evaluate(task: BatchTask) -> list[RunResult]:
 
 
 def _layout(plan: Plan, controllers: tuple[str, ...]) -> tuple:
-    """What must agree for two builds to be interchangeable in a batch: every controller's
-    loop signature (tree, leaf shapes and dtypes, static fields), the timing and the indices.
+    """What must agree for two builds to be interchangeable in a batch: each controller's
+    ``trackctl.core.batch.group_key``.
     """
-    loops = tuple(batch.signature(plan.loop_inputs(c)) for c in controllers)
-    return loops, plan.timing, plan.metrics
+    return tuple(batch.group_key(plan, c) for c in controllers)
 
 
 def _same_leaves(a: Plan, b: Plan, controllers: tuple[str, ...]) -> bool:

@@ -160,7 +160,10 @@ def _chunks(
         yield rows, jax.device_get(out)
 
 
-def _group_key(plan: Plan, controller: str) -> tuple:
+def group_key(plan: Plan, controller: str) -> tuple:
+    """What must agree for two plans' runs of ``controller`` to be stacked in one vmapped
+    loop: the loop signature (tree, leaf shapes and dtypes, static fields), timing, indices.
+    """
     return signature(plan.loop_inputs(controller)), plan.timing, plan.metrics
 
 
@@ -227,7 +230,7 @@ def run(
         raise ValueError(f"{len(plans)} plans but {len(seeds)} seeds")
     groups: dict[tuple, list[int]] = {}
     for i, plan in enumerate(plans):
-        groups.setdefault(_group_key(plan, controller), []).append(i)
+        groups.setdefault(group_key(plan, controller), []).append(i)
     n = len(plans)
     diverged = np.full(n, np.inf)
     composite: dict[str, np.ndarray] = {}
