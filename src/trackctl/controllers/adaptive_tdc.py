@@ -46,7 +46,7 @@ import jax
 import jax.numpy as jnp
 
 from trackctl.controllers.errors import joint_errors, measured_joints
-from trackctl.controllers.tdc import central_acceleration
+from trackctl.controllers.tdc import central_acceleration, scaled_gains
 from trackctl.core.params import Param, param, require
 from trackctl.core.types import Measurement, Reference
 
@@ -125,7 +125,7 @@ class AdaptiveTDC(eqx.Module):
             On ``bounds`` unless they bracket 1, on ``gain`` unless its diagonal is positive.
         """
         require("scale", jnp.asarray(scale) > 0, f"must be positive, got {scale}")
-        gain = jnp.asarray(scale, dtype=jnp.float64) * jnp.asarray(gain, dtype=jnp.float64)
+        gain, kp, kv = scaled_gains(gain, kp, kv, scale, kp_scale, kv_scale)
         low, high = bounds[0], bounds[1]
         require(
             "bounds",
@@ -141,8 +141,8 @@ class AdaptiveTDC(eqx.Module):
             high=high * start,
             rate=rate * start,
             scale=acceleration_scale,
-            kp=jnp.asarray(kp_scale, dtype=jnp.float64) * jnp.asarray(kp, dtype=jnp.float64),
-            kv=jnp.asarray(kv_scale, dtype=jnp.float64) * jnp.asarray(kv, dtype=jnp.float64),
+            kp=kp,
+            kv=kv,
             sample_time=sample_time,
         )
 

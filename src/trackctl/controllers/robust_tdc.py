@@ -41,6 +41,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
+from trackctl.controllers.tdc import scaled_gains
 from trackctl.core.params import Param, param
 from trackctl.core.types import Measurement, Reference
 
@@ -118,9 +119,7 @@ class RobustTDC(eqx.Module):
         ``noise_alpha`` and ``noise_std`` (rad), ``white_std`` (rad), process noises
         ``process_std`` of z₁ (rad) and z₂ (rad/s) per period. Traceable.
         """
-        kp = jnp.asarray(kp_scale, dtype=jnp.float64) * jnp.asarray(kp, dtype=jnp.float64)
-        kv = jnp.asarray(kv_scale, dtype=jnp.float64) * jnp.asarray(kv, dtype=jnp.float64)
-        gain = jnp.asarray(scale, dtype=jnp.float64) * jnp.asarray(gain, dtype=jnp.float64)
+        gain, kp, kv = scaled_gains(gain, kp, kv, scale, kp_scale, kv_scale)
         w = observer_bandwidth
         f1 = kv - 2.0 * w
         n = kp.shape[0]

@@ -67,6 +67,19 @@ def task_mean_inertia(
     return jax.vmap(model.mass_matrix)(positions).mean(0)
 
 
+def scaled_gains(
+    gain, kp, kv, scale=1.0, kp_scale=1.0, kv_scale=1.0
+) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """``(scale · M̄, kp_scale · K_p, kv_scale · K_v)`` in float64: a time-delay controller's
+    gain (kg·m²) and injected error dynamics (1/s², 1/s) times their dimensionless factors.
+    """
+
+    def times(factor, value):
+        return jnp.asarray(factor, dtype=jnp.float64) * jnp.asarray(value, dtype=jnp.float64)
+
+    return times(scale, gain), times(kp_scale, kp), times(kv_scale, kv)
+
+
 def central_acceleration(q, q1, q2, sample_time) -> jax.Array:
     """``q̈(t − L)`` from ``q(t), q(t − L), q(t − 2L)``: ``(q − 2 q₁ + q₂) / L²``."""
     return (q - 2.0 * q1 + q2) / sample_time**2
@@ -107,12 +120,8 @@ class TimeDelayControl(eqx.Module):
         factors (default 1, the table's own values), design inputs a tuning swarm moves.
         Traceable.
         """
-        return cls(
-            gain=jnp.asarray(scale, dtype=jnp.float64) * jnp.asarray(gain, dtype=jnp.float64),
-            kp=jnp.asarray(kp_scale, dtype=jnp.float64) * jnp.asarray(kp, dtype=jnp.float64),
-            kv=jnp.asarray(kv_scale, dtype=jnp.float64) * jnp.asarray(kv, dtype=jnp.float64),
-            sample_time=sample_time,
-        )
+        gain, kp, kv = scaled_gains(gain, kp, kv, scale, kp_scale, kv_scale)
+        return cls(gain=gain, kp=kp, kv=kv, sample_time=sample_time)
 
     def init(self, key: jax.Array):
         """``(τ(t − L), q(t − L), q(t − 2L), periods seen)``."""
