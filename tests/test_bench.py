@@ -83,7 +83,8 @@ def test_compiled_step_equals_the_step():
     tdc_ref = Reference(pos=jnp.full(n, 0.1), vel=jnp.full(n, -0.2), acc=jnp.full(n, 0.3))
     tdc_obs = Measurement.exact(flexible.output(flexible.initial_state(tdc_ref)) + 1e-3)
     for controller, o, r in ((ctrl, obs, ref), (tdc, tdc_obs, tdc_ref)):
-        step, state = (
+        step, fast, state = (
+            HardwareStep(controller, jax.random.key(0)),
             HardwareStep(controller, jax.random.key(0)),
             controller.init(jax.random.key(0)),
         )
@@ -91,10 +92,97 @@ def test_compiled_step_equals_the_step():
             moved = Reference(r.pos + 0.01 * k, r.vel, r.acc)
             state, u = controller.step(state, o, moved)
             np.testing.assert_allclose(step(o, moved), u, rtol=1e-12, atol=1e-15)
-        for a, b in zip(
-            jax.tree_util.tree_leaves(step.state), jax.tree_util.tree_leaves(state), strict=True
-        ):
-            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
+            np.testing.assert_allclose(fast.packed(fast.pack(o, moved)), u, rtol=1e-12, atol=1e-15)
+        for held in (step.state, fast.state):
+            for a, b in zip(
+                jax.tree_util.tree_leaves(held), jax.tree_util.tree_leaves(state), strict=True
+            ):
+                np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
+
+
+class _Leaves:
+    """A stand-in controller whose state has every kind of leaf ``HardwareStep`` packs or
+    passes through: float64, bool, int32, a float32 pair and (``with_key``) a PRNG key.
+    """
+
+    def __init__(self, with_key: bool) -> None:
+        self.with_key = with_key
+
+    def init(self, key):
+        import jax.numpy as jnp
+
+        state = {
+            "x": jnp.zeros(3),
+            "started": jnp.zeros((), bool),
+            "count": jnp.zeros((), jnp.int32),
+            "pair": jnp.ones(2, jnp.float32),
+        }
+        return {**state, "key": key} if self.with_key else state
+
+    def step(self, state, obs, ref):
+        import jax
+        import jax.numpy as jnp
+
+        x = state["x"] + obs.value[:3] * (1 + state["count"]) - ref.pos[0]
+        x = jnp.where(state["started"], x, x + obs.age)
+        new = {
+            "x": x,
+            "started": jnp.ones((), bool),
+            "count": state["count"] + 1,
+            "pair": state["pair"] * 0.5,
+        }
+        noise = state["pair"][0]
+        if self.with_key:
+            new["key"], sub = jax.random.split(state["key"])
+            noise = jax.random.normal(sub)
+        u = jnp.stack([x.sum(), noise, ref.force.sum()]).astype(jnp.float32)
+        return new, u
+
+
+@pytest.mark.parametrize("with_key", [True, False])
+def test_hardware_step_packs_every_leaf_kind(with_key):
+    """Both call paths, apart and taking turns, give ``step``'s command (its dtype and shape)
+    and state over four periods, bools, counters, float32 leaves and a PRNG key included;
+    ``packed`` refuses an input of the wrong length or dtype, or before its layout is known,
+    in one line.
+    """
+    import jax
+    import jax.numpy as jnp
+
+    from trackctl.core.realtime import HardwareStep
+    from trackctl.core.types import Measurement, Reference
+
+    ctrl = _Leaves(with_key)
+    obs = Measurement(value=jnp.array([0.1, -0.2, 0.3, 0.4]), age=jnp.asarray(2, jnp.int32))
+    ref = Reference(jnp.array([0.5]), jnp.array([0.0]), jnp.array([0.0]), jnp.array([1.0, 2.0]))
+    step, fast, both = (HardwareStep(ctrl, jax.random.key(3)) for _ in range(3))
+    with pytest.raises(ValueError, match="call pack"):
+        fast.packed(np.zeros(10))
+    io = fast.pack(obs, ref)
+    np.testing.assert_array_equal(both.pack(obs, ref), io)
+    assert io.dtype == np.float64 and io.shape == (4 + 1 + 3 + 2,)
+    state = ctrl.init(jax.random.key(3))
+    for k in range(4):
+        state, u = ctrl.step(state, obs, ref)
+        turn = both(obs, ref) if k % 2 else both.packed(io)
+        for got in (step(obs, ref), fast.packed(io), turn):
+            assert got.dtype == np.float32 and got.shape == (3,)
+            np.testing.assert_array_equal(got, np.asarray(u))
+    for held in (step.state, fast.state, both.state):
+        assert set(held) == set(state)
+        for name in ("x", "started", "count", "pair"):
+            assert held[name].dtype == state[name].dtype
+            np.testing.assert_array_equal(held[name], state[name])
+        if with_key:
+            np.testing.assert_array_equal(
+                jax.random.key_data(held["key"]), jax.random.key_data(state["key"])
+            )
+    with pytest.raises(ValueError, match="float64 vector of 10 values"):
+        fast.packed(io[:-1])
+    with pytest.raises(ValueError, match="float64 vector of 10 values"):
+        fast.packed(io.astype(np.float32))
+    with pytest.raises(ValueError, match="differ from the first call"):
+        fast.pack(Measurement.exact(jnp.zeros(5)), ref)
 
 
 def test_bench_quick_json_has_the_keys(tmp_path, monkeypatch):

@@ -3,23 +3,36 @@
     >>> synchronous_dispatch()                       # first, before any JAX computation
     >>> step = HardwareStep(controller, jax.random.key(0))
     >>> u = step(measurement, reference)             # once a control period
+    >>> io = step.pack(measurement, reference)       # or: one float64 vector, written
+    >>> u = step.packed(io)                          #     in place each period
     >>> step.state                                   # the controller's state, as a pytree
 
 What a call costs beyond the step's own arithmetic is dispatch: JAX checks and wraps one
 buffer per argument and per result leaf, and by default hands the computation to another
-thread and waits for it. ``HardwareStep`` keeps the state's floating-point leaves packed in
-one vector between calls, and ``synchronous_dispatch`` runs each computation on the calling
-thread, which is what a loop that needs the input now wants.
+thread and waits for it. ``HardwareStep`` keeps the state packed in one vector between calls
+(the command written at its end), ``packed`` takes the measurement and the reference in one
+more, and ``synchronous_dispatch`` runs each computation on the calling thread, which is
+what a loop that needs the input now wants.
+
+What no packing removes: XLA's CPU runtime runs a compiled program's kernels one after the
+other on the calling thread only if there are at most 8, or none touches a buffer over 512
+bytes, or each needs the one before; otherwise it hands ready kernels to its thread pool and
+the caller waits for them. A standalone call then pays the pool's threads waking up (tens
+of µs on the loaded 2-core machine: per call about 1 sleep of the caller and 2 of the pool's
+threads), which a ``lax.scan`` pays at its start, not each period. The flexible link's laws
+(``controllers.predictive_lag``) have such buffers: the model's 24-node quadrature (24 × 4
+float64, 768 B) and the 256 past commands (4 KiB).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
 import jax
 import jax.numpy as jnp
-from jax.flatten_util import ravel_pytree
+import numpy as np
 
 from trackctl.core.types import Measurement, Reference
 
@@ -46,13 +59,42 @@ def compiled_step(controller) -> Callable:
     return jax.jit(lambda state, obs, ref: controller.step(state, obs, ref))
 
 
+def _exact_in_float64(dtype) -> bool:
+    """Whether float64 holds every value of ``dtype`` exactly (real floats up to 64 bits,
+    bools, integers up to 32 bits): such leaves travel in the packed vector.
+    """
+    if jnp.issubdtype(dtype, jax.dtypes.prng_key):
+        return False
+    if dtype == jnp.bool_:
+        return True
+    if jnp.issubdtype(dtype, jnp.floating):
+        return jnp.dtype(dtype).itemsize <= 8
+    if jnp.issubdtype(dtype, jnp.integer):
+        return jnp.dtype(dtype).itemsize <= 4
+    return False
+
+
 class HardwareStep:
     """A controller's ``step`` for a loop that calls it once a period, its state held inside.
 
-    The state's floating-point leaves travel packed in one float64 vector (one buffer in
-    and one out per call instead of one per leaf); other leaves (PRNG keys, counters,
-    flags) travel as they are. Each call returns the input and keeps the new state, so the
-    numbers are those of ``controller.step`` (``tests/test_bench.py`` checks it to 1e-12).
+    What a call costs beyond the step's arithmetic is mostly per buffer: on the 2-core
+    machine each array passed in or out costs about 1 µs of dispatch. So the state travels
+    packed: every leaf that float64 holds exactly (floating leaves, bools, integers up to 32
+    bits: flags, counters) in one float64 vector, the command written at its end, which a
+    call takes back and returns; other leaves (PRNG keys, 64-bit integers) travel as they
+    are. The numbers are those of ``controller.step``
+    (``tests/test_bench.py`` checks them to 1e-12).
+
+    Two ways to call it each period:
+
+    - ``step(obs, ref)`` with the measurement and the reference as pytrees;
+    - ``step.packed(io)`` with both already in one float64 vector laid out as ``pack``
+      writes it (``[y, age, pos, vel, acc, force]``): a hardware loop that writes its
+      samples into that vector in place skips the pytrees; a call passes two buffers in
+      (the state and ``io``) and one out.
+
+    The first returns the command as a ``jax.Array`` (one more buffer out), ``packed`` as a
+    numpy array read from the end of the state vector.
 
     Parameters
     ----------
@@ -65,34 +107,135 @@ class HardwareStep:
 
     def __init__(self, controller, key: jax.Array) -> None:
         leaves, self._tree = jax.tree_util.tree_flatten(controller.init(key))
-        self._floating = [jnp.issubdtype(leaf.dtype, jnp.floating) for leaf in leaves]
-        self._packed, self._unpack = ravel_pytree(self._split(leaves)[0])
-        self._others = self._split(leaves)[1]
+        self._exact = [_exact_in_float64(leaf.dtype) for leaf in leaves]
+        self._layout = [(leaf.shape, leaf.dtype, leaf.size) for leaf in leaves]
+        self._n_state = sum(leaf.size for leaf, e in zip(leaves, self._exact, strict=True) if e)
+        self._others = [leaf for leaf, e in zip(leaves, self._exact, strict=True) if not e]
+        self._controller = controller
+        self._carry: jax.Array | None = None
+        self._state0 = self._pack_state(leaves)
+        self._u_shape: tuple[int, ...] = ()
+        self._u_dtype: Any = None
+        self._io_sizes: list[int] = []
+        self._io_size = 0
+        self._age_dtype: Any = None
+        self._u_plain = False
+        self._step = jax.jit(self._carry_step)
+        self._step_packed = jax.jit(self._carry_step_packed)
+        # with no other leaves, no argument for the empty list: each one costs dispatch
+        self._step_alone = jax.jit(lambda carry, io: self._carry_step_packed(carry, [], io)[0])
 
-        def packed_step(packed, others, obs, ref):
-            state = self._join(self._unpack(packed), others)
-            new_state, u = controller.step(state, obs, ref)
-            floating, rest = self._split(jax.tree_util.tree_leaves(new_state))
-            return ravel_pytree(floating)[0], rest, u
+    def _pack_state(self, leaves: list[Any]) -> jax.Array:
+        exact = zip(leaves, self._exact, strict=True)
+        parts = [jnp.ravel(x).astype(jnp.float64) for x, e in exact if e]
+        return jnp.concatenate(parts) if parts else jnp.zeros(0)
 
-        self._step = jax.jit(packed_step)
+    def _unpack_state(self, vec, others: list[Any], xp=jnp) -> Any:
+        take_others, offset, leaves = iter(others), 0, []
+        for (shape, dtype, size), exact in zip(self._layout, self._exact, strict=True):
+            if not exact:
+                leaves.append(next(take_others))
+                continue
+            x = vec[offset : offset + size].reshape(shape)
+            offset += size
+            leaves.append(x != 0 if dtype == jnp.bool_ else x.astype(dtype))
+        return jax.tree_util.tree_unflatten(self._tree, [xp.asarray(x) for x in leaves])
 
-    def _split(self, leaves: list[Any]) -> tuple[list[Any], list[Any]]:
-        floating = [x for x, f in zip(leaves, self._floating, strict=True) if f]
-        rest = [x for x, f in zip(leaves, self._floating, strict=True) if not f]
-        return floating, rest
+    def _carry_step(self, carry, others, obs: Measurement, ref: Reference):
+        state = self._unpack_state(carry[: self._n_state], others)
+        new_state, u = self._controller.step(state, obs, ref)
+        leaves = jax.tree_util.tree_leaves(new_state)
+        rest = [x for x, e in zip(leaves, self._exact, strict=True) if not e]
+        u_flat = jnp.ravel(u).astype(jnp.float64)
+        return jnp.concatenate([self._pack_state(leaves), u_flat]), rest, u
 
-    def _join(self, floating: list[Any], rest: list[Any]) -> Any:
-        take_floating, take_rest = iter(floating), iter(rest)
-        leaves = [next(take_floating) if f else next(take_rest) for f in self._floating]
-        return jax.tree_util.tree_unflatten(self._tree, leaves)
+    def _carry_step_packed(self, carry, others, io):
+        ends = np.cumsum(self._io_sizes).tolist()
+        value, age, pos, vel, acc, force = (
+            io[a:b] for a, b in zip([0, *ends[:-1]], ends, strict=True)
+        )
+        obs = Measurement(value=value, age=age[0].astype(self._age_dtype))
+        return self._carry_step(carry, others, obs, Reference(pos, vel, acc, force))[:2]
+
+    def _start(self, obs: Measurement, ref: Reference) -> None:
+        """Fix the command's and the packed input's layout from a first ``obs``, ``ref``."""
+        state = self._unpack_state(self._state0, self._others)
+        u = jax.eval_shape(self._controller.step, state, obs, ref)[1]
+        self._u_shape, self._u_dtype = tuple(u.shape), u.dtype
+        self._u_plain = u.dtype == jnp.float64 and u.ndim == 1
+        self._carry = jnp.concatenate([self._state0, jnp.zeros(math.prod(u.shape))])
+        self._io_sizes = self._input_sizes(obs, ref)
+        self._io_size = sum(self._io_sizes)
+        self._age_dtype = jnp.asarray(obs.age).dtype
+
+    @staticmethod
+    def _input_sizes(obs: Measurement, ref: Reference) -> list[int]:
+        arrays = (obs.value, obs.age, ref.pos, ref.vel, ref.acc, ref.force)
+        return [int(np.size(x)) for x in arrays]
+
+    def _command(self) -> np.ndarray:
+        u = np.asarray(self._carry)[self._n_state :]
+        return u.copy() if self._u_plain else u.astype(self._u_dtype).reshape(self._u_shape)
 
     def __call__(self, obs: Measurement, ref: Reference) -> jax.Array:
         """One control period: the input for ``obs`` and ``ref``; the state moves on."""
-        self._packed, self._others, u = self._step(self._packed, self._others, obs, ref)
+        if self._carry is None:
+            self._start(obs, ref)
+        self._carry, self._others, u = self._step(self._carry, self._others, obs, ref)
         return u
+
+    def pack(self, obs: Measurement, ref: Reference) -> np.ndarray:
+        """``obs`` and ``ref`` in one float64 vector for ``packed``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (m + 1 + 3 n + f,)
+            The measured output (units of ``Plant.output``), its age (periods), then the
+            reference's ``pos``, ``vel``, ``acc`` (tracked units and their rates) and
+            ``force`` (N). The first call fixes the sizes.
+
+        Raises
+        ------
+        ValueError
+            On ``obs`` or ``ref`` of other sizes than the first call's.
+        """
+        if self._carry is None:
+            self._start(obs, ref)
+        if self._input_sizes(obs, ref) != self._io_sizes:
+            raise ValueError(
+                f"obs and ref sizes {self._input_sizes(obs, ref)} differ from the "
+                f"first call's {self._io_sizes}"
+            )
+        arrays = (obs.value, obs.age, ref.pos, ref.vel, ref.acc, ref.force)
+        return np.concatenate([np.ravel(np.asarray(x, dtype=np.float64)) for x in arrays])
+
+    def packed(self, io: np.ndarray | jax.Array) -> np.ndarray:
+        """One control period from ``io``, laid out as ``pack`` writes it (float64).
+
+        Returns
+        -------
+        numpy.ndarray
+            The command, as ``controller.step`` returns it (shape and dtype).
+
+        Raises
+        ------
+        ValueError
+            Before ``pack`` or a call has fixed the layout (the first call's sizes), or on
+            an ``io`` of another length or dtype.
+        """
+        if self._carry is None:
+            raise ValueError("packed input before its layout: call pack(obs, ref) once first")
+        if io.shape != (self._io_size,) or io.dtype != np.float64:
+            raise ValueError(f"packed input must be a float64 vector of {self._io_size} values")
+        if self._others:
+            self._carry, self._others = self._step_packed(self._carry, self._others, io)
+        else:
+            self._carry = self._step_alone(self._carry, io)
+        return self._command()
 
     @property
     def state(self) -> Any:
         """The controller's current state, as ``controller.step`` takes it."""
-        return self._join(self._unpack(self._packed), self._others)
+        if self._carry is None:
+            return self._unpack_state(self._state0, self._others)
+        return self._unpack_state(np.asarray(self._carry), self._others, xp=jnp)
