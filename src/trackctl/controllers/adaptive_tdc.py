@@ -46,7 +46,7 @@ import jax
 import jax.numpy as jnp
 
 from trackctl.controllers.errors import joint_errors, measured_joints
-from trackctl.controllers.tdc import central_acceleration, scaled_gains
+from trackctl.controllers.tdc import TDCPreload, central_acceleration, scaled_gains
 from trackctl.core.params import Param, param, require
 from trackctl.core.types import Measurement, Reference
 
@@ -84,6 +84,8 @@ class AdaptiveTDC(eqx.Module):
         ``K_p`` (1/s²), ``K_v`` (1/s).
     sample_time : jax.Array
         ``L = T`` (s).
+    preload : TDCPreload or None
+        How it starts (``design`` gives a cold one by default; None: cold too).
     """
 
     coupling: Param = param()
@@ -95,6 +97,7 @@ class AdaptiveTDC(eqx.Module):
     kp: Param = param()
     kv: Param = param()
     sample_time: Param = param()
+    preload: TDCPreload | None = None
 
     @classmethod
     def design(
@@ -110,6 +113,7 @@ class AdaptiveTDC(eqx.Module):
         acceleration_scale: float = 1.0,
         kp_scale: float | jax.Array = 1.0,
         kv_scale: float | jax.Array = 1.0,
+        preload: TDCPreload | None = None,
     ) -> AdaptiveTDC:
         """Adaptive TDC starting from ``M̄ = scale · gain`` (n, n; kg·m²; ``scale``
         dimensionless, a tuned design input): its diagonal adapts within
@@ -117,7 +121,8 @@ class AdaptiveTDC(eqx.Module):
         normalised by ``acceleration_scale`` φ₀ (rad/s²); the off-diagonal part stays.
         The injected error dynamics are ``K_p = kp_scale · kp`` (1/s²) and
         ``K_v = kv_scale · kv`` (1/s) (``kp_scale``, ``kv_scale`` dimensionless, default 1:
-        design inputs a tuning swarm moves).
+        design inputs a tuning swarm moves); ``preload`` how it starts (None:
+        ``TDCPreload.cold``; servoing, it adapts from the first period).
 
         Raises
         ------
@@ -134,6 +139,8 @@ class AdaptiveTDC(eqx.Module):
         )
         start = jnp.diagonal(gain)
         require("gain", start > 0, "the adapted M̄ diagonal must start positive")
+        if preload is None:
+            preload = TDCPreload.cold(kp.shape[0])
         return cls(
             coupling=gain - jnp.diag(start),
             initial_gain=start,
@@ -144,13 +151,28 @@ class AdaptiveTDC(eqx.Module):
             kp=kp,
             kv=kv,
             sample_time=sample_time,
+            preload=preload,
         )
 
     def init(self, key: jax.Array) -> AdaptiveTDCState:
-        """Initial state (``Controller.init``)."""
+        """Initial state (``Controller.init``): empty (the count at 0), or preloaded on the
+        reference, ``u(t − L) = q̈_d`` as when tracking it exactly (the count at 3: the delay
+        estimate and the adaptation run from the first period).
+        """
         zero = jnp.zeros_like(self.kp)
+        if self.preload is None:
+            return AdaptiveTDCState(
+                self.initial_gain, zero, zero, zero, zero, zero, jnp.zeros((), jnp.int32)
+            )
+        start, ts = self.preload, self.sample_time
         return AdaptiveTDCState(
-            self.initial_gain, zero, zero, zero, zero, zero, jnp.zeros((), jnp.int32)
+            self.initial_gain,
+            zero + start.on(start.torque),
+            zero + start.on(start.acc),
+            zero + start.on(start.position(1, ts)),
+            zero + start.on(start.position(2, ts)),
+            zero + start.on(start.position(3, ts)),
+            start.count(3),
         )
 
     def step(self, state: AdaptiveTDCState, obs: Measurement, ref: Reference):

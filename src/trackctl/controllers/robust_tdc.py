@@ -31,8 +31,11 @@ small process noises ``process_std``, a tuning choice stated in each scenario.)
     τ(t) = M̄ (q̈_d + K_v (q̇_d − ẑ₂) + K_p (q_d − ẑ₁)) + τ(t − L) − M̄ ż̂₂(t − L)
 
 with ``L = T`` and ``ż̂₂(t − L) = (ẑ₂(t) − ẑ₂(t − L)) / T``, the forward-Euler derivative
-of eq. 25 at ``t − L``. As in ``TimeDelayControl`` the first two periods run without the
-delay estimate.
+of eq. 25 at ``t − L``. As in ``TimeDelayControl`` a cold start runs the first two
+periods without the delay estimate, the observer and the filter starting at rest on the
+first measurement; preloaded (a ``TDCPreload``), they start on the reference's position
+and velocity, ``τ(t − L)`` at the torque the machine needed there, and the delay estimate
+runs from the first period.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from trackctl.controllers.tdc import scaled_gains
+from trackctl.controllers.tdc import TDCPreload, scaled_gains
 from trackctl.core.params import Param, param
 from trackctl.core.types import Measurement, Reference
 
@@ -80,6 +83,8 @@ class RobustTDC(eqx.Module):
         Process-noise standard deviations of ``z₁`` (rad) and ``z₂`` (rad/s) per period.
     sample_time : jax.Array
         ``T = L`` (s).
+    preload : TDCPreload or None
+        How it starts (``design`` gives a cold one by default; None: cold too).
     """
 
     gain: Param = param()
@@ -92,6 +97,7 @@ class RobustTDC(eqx.Module):
     white_std: Param = param()
     process_std: Param = param()
     sample_time: Param = param()
+    preload: TDCPreload | None = None
 
     @classmethod
     def design(
@@ -109,6 +115,7 @@ class RobustTDC(eqx.Module):
         scale: float | jax.Array = 1.0,
         kp_scale: float | jax.Array = 1.0,
         kv_scale: float | jax.Array = 1.0,
+        preload: TDCPreload | None = None,
     ) -> RobustTDC:
         """Eq. 28 with gain ``M̄ = scale · gain`` (n, n; kg·m²), ``K_p = kp_scale · kp``
         (1/s²) and ``K_v = kv_scale · kv`` (1/s) (``scale``, ``kp_scale``, ``kv_scale``
@@ -117,9 +124,12 @@ class RobustTDC(eqx.Module):
         ``F₂ = K_p − F₁K_v − ω_o²`` (with the scaled ``K_p``, ``K_v``), and the noise model
         the filter assumes: AR(1)
         ``noise_alpha`` and ``noise_std`` (rad), ``white_std`` (rad), process noises
-        ``process_std`` of z₁ (rad) and z₂ (rad/s) per period. Traceable.
+        ``process_std`` of z₁ (rad) and z₂ (rad/s) per period; ``preload`` how it starts
+        (None: ``TDCPreload.cold``). Traceable.
         """
         gain, kp, kv = scaled_gains(gain, kp, kv, scale, kp_scale, kv_scale)
+        if preload is None:
+            preload = TDCPreload.cold(kp.shape[0])
         w = observer_bandwidth
         f1 = kv - 2.0 * w
         n = kp.shape[0]
@@ -134,21 +144,36 @@ class RobustTDC(eqx.Module):
             white_std=jnp.full(n, white_std),
             process_std=jnp.asarray(process_std, dtype=jnp.float64),
             sample_time=sample_time,
+            preload=preload,
         )
 
     def init(self, key: jax.Array) -> RobustTDCState:
-        """Initial state (``Controller.init``)."""
+        """Initial state (``Controller.init``): empty (the count at 0; the first period
+        starts the observer and the filter on its measurement), or preloaded on the
+        reference (the count at 2).
+        """
         n = self.kp.shape[0]
         zero = jnp.zeros(n)
         stationary = self.noise_std**2 / (1.0 - self.alpha**2)
         P = jnp.zeros((n, 3, 3)).at[:, 2, 2].set(stationary)
+        if self.preload is None:
+            return RobustTDCState(
+                z=jnp.zeros((2, n)),
+                x=jnp.zeros((3, n)),
+                P=P,
+                tau=zero,
+                z2_prev=zero,
+                count=jnp.zeros((), dtype=jnp.int32),
+            )
+        start, ts = self.preload, self.sample_time
+        pos, vel = zero + start.on(start.pos), zero + start.on(start.vel)
         return RobustTDCState(
-            z=jnp.zeros((2, n)),
-            x=jnp.zeros((3, n)),
+            z=jnp.stack([pos, vel]),
+            x=jnp.stack([pos, vel, zero]),
             P=P,
-            tau=zero,
-            z2_prev=zero,
-            count=jnp.zeros((), dtype=jnp.int32),
+            tau=zero + start.on(start.torque),
+            z2_prev=zero + start.on(start.velocity(1, ts)),
+            count=start.count(2),
         )
 
     def _matrices(self):

@@ -16,8 +16,11 @@ the measured positions by the central difference 001 quotes (Wang et al., its re
 ``q̈(t − L) = (q(t) − 2 q(t − L) + q(t − 2L)) / L²``. ``τ(t − L)`` is the controller's own
 last command.
 
-*Start-up (not in 001):* the position history starts filled with the first measurement and
-the last command with zero, so the first two periods run without the delay estimate.
+*Start-up (not in 001):* cold (``preload`` None), the position history starts filled with
+the first measurement and the last command with zero, so the first two periods run without
+the delay estimate; preloaded (a ``TDCPreload``), the controller starts as one that was
+already servoing along the reference: ``τ(t − L)`` the torque the machine needed there and
+the history on the reference, so the delay estimate runs from the first period.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from trackctl.controllers.errors import joint_errors, measured_joints
-from trackctl.core.params import Param, param
+from trackctl.core.params import Param, bool_param, param
 from trackctl.core.types import Measurement, Reference
 from trackctl.errors import FieldError
 
@@ -80,6 +83,62 @@ def scaled_gains(
     return times(scale, gain), times(kp_scale, kp), times(kv_scale, kv)
 
 
+class TDCPreload(eqx.Module):
+    """How a time-delay controller starts. Servoing: as one that was already servoing along
+    the reference at ``t = 0``, with its last command and the reference's start, from which
+    the past samples it holds are extrapolated (``q_d(−kL) ≈ q_d − kL q̇_d + (kL)²/2 q̈_d``,
+    exact to O(L³)). Not servoing (``cold``): empty, every value ignored. Both are leaves,
+    so a cold and a preloaded controller share one compiled loop.
+
+    Attributes
+    ----------
+    torque : jax.Array, shape (n,)
+        ``τ(t − L)`` (N·m): the torque the machine needed on the reference's start.
+    pos, vel, acc : jax.Array, shape (n,)
+        ``q_d(0)`` (rad), ``q̇_d(0)`` (rad/s), ``q̈_d(0)`` (rad/s²).
+    servoing : jax.Array
+        Whether the controller starts preloaded (bool).
+    """
+
+    torque: Param = param()
+    pos: Param = param()
+    vel: Param = param()
+    acc: Param = param()
+    servoing: Param = bool_param()
+
+    @classmethod
+    def cold(cls, n: int) -> TDCPreload:
+        """An empty start for ``n`` joints (not servoing)."""
+        zero = np.zeros(n)
+        return cls(torque=zero, pos=zero, vel=zero, acc=zero, servoing=False)
+
+    @classmethod
+    def hold(cls, torque: Any, pos: Any, vel: Any, acc: Any) -> TDCPreload:
+        """A start already servoing: ``torque`` (N·m) on the reference's ``pos`` (rad),
+        ``vel`` (rad/s) and ``acc`` (rad/s²) at ``t = 0``.
+        """
+        return cls(torque=torque, pos=pos, vel=vel, acc=acc, servoing=True)
+
+    def on(self, value: jax.Array) -> jax.Array:
+        """``value`` where servoing, else zero."""
+        return jnp.where(self.servoing, value, jnp.zeros_like(value))
+
+    def count(self, periods: int) -> jax.Array:
+        """The periods a controller counts as seen at its start: ``periods`` where servoing,
+        else 0 (int32).
+        """
+        return jnp.where(self.servoing, periods, 0).astype(jnp.int32)
+
+    def position(self, periods: int, sample_time: jax.Array) -> jax.Array:
+        """``q_d(−periods · L)`` (rad), by the second-order Taylor expansion at ``t = 0``."""
+        h = periods * sample_time
+        return self.pos - h * self.vel + 0.5 * h**2 * self.acc
+
+    def velocity(self, periods: int, sample_time: jax.Array) -> jax.Array:
+        """``q̇_d(−periods · L)`` (rad/s), by the first-order Taylor expansion at ``t = 0``."""
+        return self.vel - periods * sample_time * self.acc
+
+
 def central_acceleration(q, q1, q2, sample_time) -> jax.Array:
     """``q̈(t − L)`` from ``q(t), q(t − L), q(t − 2L)``: ``(q − 2 q₁ + q₂) / L²``."""
     return (q - 2.0 * q1 + q2) / sample_time**2
@@ -96,12 +155,15 @@ class TimeDelayControl(eqx.Module):
         Injected error dynamics ``K_p`` (1/s²) and ``K_v`` (1/s).
     sample_time : jax.Array
         ``L = Ts`` (s).
+    preload : TDCPreload or None
+        How it starts (``design`` gives a cold one by default; None: cold too).
     """
 
     gain: Param = param()
     kp: Param = param()
     kv: Param = param()
     sample_time: Param = param()
+    preload: TDCPreload | None = None
 
     @classmethod
     def design(
@@ -114,20 +176,34 @@ class TimeDelayControl(eqx.Module):
         scale: float | jax.Array = 1.0,
         kp_scale: float | jax.Array = 1.0,
         kv_scale: float | jax.Array = 1.0,
+        preload: TDCPreload | None = None,
     ) -> TimeDelayControl:
         """Eq. 6 with ``M̄ = scale · gain`` (n, n; kg·m²), ``K_p = kp_scale · kp`` (1/s²) and
         ``K_v = kv_scale · kv`` (1/s); ``scale``, ``kp_scale``, ``kv_scale`` are dimensionless
-        factors (default 1, the table's own values), design inputs a tuning swarm moves.
-        Traceable.
+        factors (default 1, the table's own values), design inputs a tuning swarm moves;
+        ``preload`` how it starts (None: ``TDCPreload.cold``). Traceable.
         """
         gain, kp, kv = scaled_gains(gain, kp, kv, scale, kp_scale, kv_scale)
-        return cls(gain=gain, kp=kp, kv=kv, sample_time=sample_time)
+        if preload is None:
+            preload = TDCPreload.cold(kp.shape[0])
+        return cls(gain=gain, kp=kp, kv=kv, sample_time=sample_time, preload=preload)
 
     def init(self, key: jax.Array):
-        """``(τ(t − L), q(t − L), q(t − 2L), periods seen)``."""
+        """``(τ(t − L), q(t − L), q(t − 2L), periods seen)``: empty (the count at 0; also
+        without a ``preload``), or preloaded on the reference (the count at 2, the delay
+        estimate ready).
+        """
         n = self.kp.shape[0]
         zero = jnp.zeros(n)
-        return zero, zero, zero, jnp.zeros((), dtype=jnp.int32)
+        if self.preload is None:
+            return zero, zero, zero, jnp.zeros((), dtype=jnp.int32)
+        start, ts = self.preload, self.sample_time
+        return (
+            zero + start.on(start.torque),
+            zero + start.on(start.position(1, ts)),
+            zero + start.on(start.position(2, ts)),
+            start.count(2),
+        )
 
     def step(self, state, obs: Measurement, ref: Reference):
         """One control period: the new state and the command (``Controller.step``)."""

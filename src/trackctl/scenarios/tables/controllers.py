@@ -26,7 +26,12 @@ from trackctl.controllers.pfc import PFC
 from trackctl.controllers.pid import PID
 from trackctl.controllers.predictive_lag import PredictiveLag
 from trackctl.controllers.robust_tdc import RobustTDC
-from trackctl.controllers.tdc import TimeDelayControl, gain_matrix, task_mean_inertia
+from trackctl.controllers.tdc import (
+    TDCPreload,
+    TimeDelayControl,
+    gain_matrix,
+    task_mean_inertia,
+)
 from trackctl.core.vectors import per_channel
 from trackctl.errors import FieldError
 from trackctl.identification import tdc_gain, tdc_stability
@@ -376,6 +381,12 @@ class TDCGains(ControllerTable):
     injected error dynamics ``kp`` (1/s²) and ``kv`` (1/s), times ``kp_scale`` and
     ``kv_scale`` (dimensionless, default 1). ``scale``, ``kp_scale`` and ``kv_scale`` are
     design inputs, so a tuning swarm moves M̄ and the error dynamics of eq. 7 together.
+    ``preload = "hold"`` starts the controller as one that was already servoing along the
+    reference: ``τ(t − L)`` at the torque the true machine needs on the reference's start
+    (its inverse dynamics there: gravity, payload, friction of the starting rates, inertia)
+    and its position history (and robust TDC's observer and filter) on the reference
+    (``"none"``: a cold start, ``τ(t − L) = 0`` and the first periods without the delay
+    estimate).
     """
 
     gain: GainSpec
@@ -385,6 +396,7 @@ class TDCGains(ControllerTable):
     kv: Gains
     kp_scale: Annotated[float, Gt(0)] = 1.0
     kv_scale: Annotated[float, Gt(0)] = 1.0
+    preload: Literal["none", "hold"] = "none"
 
     example = {"gain": [2.0, 0.5], "kp": 100.0, "kv": 20.0}
 
@@ -463,13 +475,21 @@ class TDCGains(ControllerTable):
         """The design's inputs from this table (validated): M̄ unscaled, with ``scale``,
         ``kp_scale`` and ``kv_scale`` beside it.
         """
-        return {
+        out = {
             "gain": self.gain_matrix(context, scaled=False),
             "scale": self.scale,
             **_gains(context, kp=self.kp, kv=self.kv),
             "kp_scale": self.kp_scale,
             "kv_scale": self.kv_scale,
         }
+        if self.preload == "hold":
+            if context.trajectory is None:
+                raise FieldError("preload", "hold needs the scenario's task trajectory")
+            ref = context.trajectory.reference(0.0)
+            out["preload"] = TDCPreload.hold(_holding_torque(context), ref.pos, ref.vel, ref.acc)
+        else:
+            out["preload"] = TDCPreload.cold(_joints(context))
+        return out
 
 
 @register("controller", "tdc")
