@@ -435,3 +435,75 @@ def test_feedforward_wrist_factors_scale_only_the_named_joints():
 
     with pytest.raises((FieldError, ScenarioError), match=r"wrist.*0\.\.4.*\[7\]"):
         build(scenario)
+
+
+def test_a_preloaded_tdc_starts_at_the_torque_it_was_given():
+    """Measured exactly on the reference's start, each preloaded TDC's first command is the
+    preload torque (1e-9 N·m): its extrapolated history makes the delayed acceleration
+    q̈_d(0) exactly (the Taylor history is quadratic), which cancels the injection's q̈_d, and
+    robust TDC's observer and filter start on the reference with no innovation."""
+    from trackctl.controllers.tdc import TDCPreload, TimeDelayControl
+
+    ts = 0.002
+    gain = jnp.array([[1.5, 0.2], [0.2, 0.4]])
+    kp, kv = jnp.array([400.0, 300.0]), jnp.array([40.0, 35.0])
+    start = TDCPreload.hold(
+        torque=jnp.array([12.0, -3.5]),
+        pos=jnp.array([0.3, -0.2]),
+        vel=jnp.array([0.5, 0.1]),
+        acc=jnp.array([-2.0, 4.0]),
+    )
+    obs = Measurement.exact(jnp.concatenate([start.pos, start.vel]))
+    ref = Reference(pos=start.pos, vel=start.vel, acc=start.acc)
+    controllers = [
+        TimeDelayControl.design(gain, kp, kv, ts, preload=start),
+        AdaptiveTDC.design(gain, kp, kv, ts, preload=start),
+        RobustTDC.design(gain, kp, kv, ts, noise_std=1e-5, preload=start),
+    ]
+    for controller in controllers:
+        _, tau = controller.step(controller.init(jax.random.key(0)), obs, ref)
+        np.testing.assert_allclose(tau, start.torque, rtol=0, atol=1e-9)
+    cold = TimeDelayControl.design(gain, kp, kv, ts)
+    _, tau = cold.step(cold.init(jax.random.key(0)), obs, ref)
+    np.testing.assert_allclose(tau, gain @ start.acc, rtol=0, atol=1e-12)
+
+
+def test_preload_hold_removes_the_start_transient_on_the_load_task():
+    """industrial-tdc-load, 0.2 s, noise-free encoder: with preload = hold and the velocity
+    estimate's moving start, every TDC's command stays within 6 % of the true plant's peak
+    inverse-dynamics torque on the reference (66 N·m) of that torque over the first 0.2 s
+    (measured: 0.3-2.6 N·m); cold it departs by more than half of it (measured 79-160 N·m,
+    the arm falling for two periods and the velocity estimate starting at 0 on a moving arm)."""
+
+    def departures(*overrides):
+        scenario = load_named(
+            "industrial-tdc-load",
+            [
+                "duration=0.2",
+                "metrics.final_window=0.1",
+                'sensor={encoder = {kind = "quantizer", counts_per_revolution = 1048576}, '
+                'velocity = {kind = "velocity", method = "backward"}}',
+                *overrides,
+            ],
+        )
+        kept = {k: v for k, v in scenario.controllers.items() if k in TDC_KINDS}
+        plan, results = run(scenario.model_copy(update={"controllers": kept}))
+        refs = [plan.trajectory.reference(k * 0.002) for k in range(100)]
+        ideal = np.array([plan.plant.inverse_dynamics(r.pos, r.vel, r.acc) for r in refs])
+        peak = np.abs(ideal).max()
+        return {
+            r.controller: np.abs(np.asarray(r.trace().command)[:100] - ideal).max() / peak
+            for r in results
+        }
+
+    hold = departures(
+        *(f'controllers.{name}.preload="hold"' for name in TDC_KINDS),
+        'sensor.velocity.start="moving"',
+    )
+    cold = departures(
+        *(f'controllers.{name}.preload="none"' for name in TDC_KINDS),
+        'sensor.velocity.start="at_rest"',
+    )
+    assert set(hold) == set(cold) == TDC_KINDS
+    assert all(v < 0.06 for v in hold.values()), hold
+    assert all(v > 0.5 for v in cold.values()), cold

@@ -121,6 +121,22 @@ def test_velocity_estimates_a_ramp(method):
     assert np.all(v[0] == 0.0)
 
 
+@pytest.mark.parametrize("method", ["backward", "central", "lowpass"])
+def test_a_moving_start_estimates_the_ramp_from_the_first_sample(method):
+    """start = moving: the memory before the first sample lies along the first sample's
+    rate channels, so on p = 0.3 t + 1 (rates given as 0.3, -0.3) every method gives the
+    ramp's rate from the first period on (1e-9 rad/s); at rest the first estimate is 0."""
+    ts = 1e-3
+    t = np.arange(50) * ts
+    rates = np.tile([0.3, -0.3], (50, 1))
+    y = jnp.asarray(np.column_stack([0.3 * t + 1, -0.3 * t, rates]))
+    moving = VelocityEstimator(method=method, n=2, sample_time=ts, smoothing=0.9, moving=True)
+    v = np.asarray(scan_stage(moving, y).value[:, 2:])
+    np.testing.assert_allclose(v, rates, rtol=0, atol=1e-9)
+    at_rest = VelocityEstimator(method=method, n=2, sample_time=ts, smoothing=0.9)
+    assert np.all(np.asarray(scan_stage(at_rest, y).value[0, 2:]) == 0.0)
+
+
 def test_central_difference_is_exact_one_period_late_on_a_parabola():
     ts = 1e-3
     t = np.arange(50) * ts

@@ -23,8 +23,12 @@ class VelocityEstimator(eqx.Module):
     - ``lowpass``:  ``v_k = a v_{k−1} + (1 − a)(p_k − p_{k−1}) / Ts``, ``a = exp(−ω_c Ts)``,
       the backward difference through a first-order low-pass of cutoff ``ω_c`` (rad/s).
 
-    The memory starts at the first measured position (first estimate 0). The age of the
-    measurement is unchanged: the estimate is computed from the positions delivered.
+    The memory starts at the first measured position (first estimate 0, an estimator that
+    starts at rest), or, with ``moving``, along the rate channels of the first sample
+    (``p₋ⱼ = p₀ − j Ts v₀``, the low-pass's memory at ``v₀``): a differentiator that was
+    already running on a machine in motion at ``t = 0``, whose first estimate is that rate.
+    The age of the measurement is unchanged: the estimate is computed from the positions
+    delivered.
 
     Attributes
     ----------
@@ -36,12 +40,15 @@ class VelocityEstimator(eqx.Module):
         ``Ts`` (s).
     smoothing : jax.Array
         ``a`` of the low-pass (unused by the other methods).
+    moving : bool
+        Start the memory along the first sample's rates (static; default False: at rest).
     """
 
     method: str = eqx.field(static=True)
     n: int = eqx.field(static=True)
     sample_time: Param = param()
     smoothing: Param = param(0.0)
+    moving: bool = eqx.field(static=True, default=False)
 
     def __check_init__(self):
         """Refuse an unknown estimation method."""
@@ -57,8 +64,14 @@ class VelocityEstimator(eqx.Module):
         """Transform one sample (``Sensor.step``)."""
         p_prev, p_prev2, v_prev, primed = state
         p = meas.value[: self.n]
-        p_prev = jnp.where(primed, p_prev, p)
-        p_prev2 = jnp.where(primed, p_prev2, p)
+        if self.moving:
+            rate = meas.value[self.n : 2 * self.n]
+            p_prev = jnp.where(primed, p_prev, p - self.sample_time * rate)
+            p_prev2 = jnp.where(primed, p_prev2, p - 2.0 * self.sample_time * rate)
+            v_prev = jnp.where(primed, v_prev, rate)
+        else:
+            p_prev = jnp.where(primed, p_prev, p)
+            p_prev2 = jnp.where(primed, p_prev2, p)
         backward = (p - p_prev) / self.sample_time
         if self.method == "backward":
             v = backward

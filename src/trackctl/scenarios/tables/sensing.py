@@ -212,11 +212,16 @@ def _periods(value: float, sample_time: float, key: str) -> int:
 
 @register("sensor", "velocity")
 class VelocityTable(ComponentTable):
-    """``VelocityEstimator``: ``method`` backward | central | lowpass, ``cutoff`` for lowpass."""
+    """``VelocityEstimator``: ``method`` backward | central | lowpass, ``cutoff`` for lowpass;
+    ``start`` ``at_rest`` (the memory at the first position: the first estimate 0) or
+    ``moving`` (the memory along the first sample's rates: a differentiator that was
+    already running on a machine in motion at ``t = 0``).
+    """
 
     kind: Literal["velocity"] = "velocity"
     method: Literal["backward", "central", "lowpass"]
     cutoff: Annotated[AngularFrequency, Gt(0)] | None = None
+    start: Literal["at_rest", "moving"] = "at_rest"
 
     example = {"method": "lowpass", "cutoff": "50 Hz"}
 
@@ -240,5 +245,9 @@ class VelocityTable(ComponentTable):
         elif self.cutoff is not None:
             raise FieldError("cutoff", f"only the lowpass method takes a cutoff, not {self.method}")
         return VelocityEstimator(
-            method=self.method, n=n, sample_time=sample_time, smoothing=smoothing
+            method=self.method,
+            n=n,
+            sample_time=sample_time,
+            smoothing=smoothing,
+            moving=self.start == "moving",
         )
