@@ -42,6 +42,50 @@ def test_pso_stays_in_the_box_and_treats_non_finite_as_worst():
     assert -1.0 <= result.best[0] <= 0.5 and result.best[0] == pytest.approx(0.5, abs=1e-2)
 
 
+def test_pso_keeps_every_particles_own_best():
+    """personal_value holds each particle's best fitness and personal_best its position:
+    fitness at personal_best reproduces it exactly, and the swarm's best is their minimum."""
+    result = pso.minimize(bowl, LOW, HIGH, seed=2, particles=6, iterations=10)
+    assert result.personal_best.shape == (6, 3) and result.personal_value.shape == (6,)
+    np.testing.assert_array_equal(bowl(result.personal_best), result.personal_value)
+    assert result.best_value == result.personal_value.min()
+
+
+class _Swarmed:
+    """A problem stand-in whose table run rejects some of the swarm's finite particles."""
+
+    low, high = np.array([0.0]), np.array([10.0])
+    rejected = (1.0,)
+
+    def natural(self, u):
+        return np.asarray(u, dtype=float)
+
+    def evaluate_table(self, theta):
+        return np.inf if float(theta[0]) in self.rejected else float(theta[0]) ** 2
+
+
+def test_tuned_gains_are_the_best_particle_its_table_run_admits():
+    """The swarm ranks particles 1, 2, 3 (and one +inf); the table run rejects 1 (as a
+    single run that rounds past an effort limit the batch stayed under): 2 is taken, with
+    its table objective. With every particle rejected, the swarm's best comes back with
+    its non-finite objective."""
+    result = pso.PSOResult(
+        best=np.array([1.0]),
+        best_value=1.0,
+        history=[1.0],
+        evaluations=4,
+        converged=False,
+        personal_best=np.array([[3.0], [np.nan], [1.0], [2.0]]),
+        personal_value=np.array([9.0, np.inf, 1.0, 4.0]),
+    )
+    theta, value = tune._admissible_best(_Swarmed(), result)
+    assert theta.tolist() == [2.0] and value == 4.0
+    every = _Swarmed()
+    every.rejected = (1.0, 2.0, 3.0)
+    theta, value = tune._admissible_best(every, result)
+    assert theta.tolist() == [1.0] and value == np.inf
+
+
 def test_projected_adam_reaches_the_bowl_minimum_and_a_bound():
     def value_and_grad(x):
         w = jnp.array([1.0, 4.0, 0.25])

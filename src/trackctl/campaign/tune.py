@@ -19,7 +19,9 @@ numbers its design constructor takes, so a key from which the design derives oth
 
 Both report the objective of the scenario as written (``objective_before``) and of the
 best gains written into the scenario table and built as ``trackctl run --set-file`` builds
-them (``objective_after``), and that override table.
+them (``objective_after``), and that override table. The swarm's best gains are the best
+particle whose table run is admissible (``_admissible_best``: a batch and a single run
+round differently).
 """
 
 from __future__ import annotations
@@ -488,7 +490,7 @@ def tune(
             iterations=200 if iterations is None else iterations,
             initial=problem.searched(start),
         )
-        best = np.clip(problem.natural(result.best), problem.low, problem.high)
+        best, after = _admissible_best(problem, result)
         history, evaluations = result.history, result.evaluations
     elif method == "grad":
         if any(p.log for p in problem.params):
@@ -502,9 +504,9 @@ def tune(
             learning_rate=learning_rate,
         )
         best, history, evaluations = found.best, found.history, found.evaluations
+        after = problem.evaluate_table(best)
     else:
         raise TuneError(f"unknown --method {method!r}; use pso or grad")
-    after = problem.evaluate_table(best)
     best_values = {p.name: float(v) for p, v in zip(problem.params, best, strict=True)}
     return TuneResult(
         scenario=problem.scenario_name,
@@ -521,6 +523,34 @@ def tune(
         wall_time=time.perf_counter() - start_time,
         overrides={"controllers": {problem.controller: _nested(problem.overrides(best))}},
     )
+
+
+def _admissible_best(problem: Problem, result: optim.PSOResult) -> tuple[np.ndarray, float]:
+    """The swarm's best position that also passes when written into the scenario and run as
+    ``trackctl run`` runs it, and its objective there.
+
+    The swarm evaluates its particles in one vmapped batch, the scenario runs alone; the two
+    round differently, and a closed loop that amplifies rounding (a quantizer's counts, a
+    loop near its stability or effort edge) can then pass in one and fail in the other. The
+    particles' own bests are tried from the best down; the first whose table run is
+    admissible (finite: stable and, with an effort limit, within it) is taken. Where none
+    is, the swarm's best is returned with its non-finite table objective.
+    """
+    order = np.argsort(result.personal_value, kind="stable")
+    first = None
+    for i in order:
+        if not np.isfinite(result.personal_value[i]):
+            break
+        theta = np.clip(problem.natural(result.personal_best[i]), problem.low, problem.high)
+        value = problem.evaluate_table(theta)
+        if first is None:
+            first = (theta, value)
+        if np.isfinite(value):
+            return theta, value
+    if first is not None:
+        return first
+    theta = np.clip(problem.natural(result.best), problem.low, problem.high)
+    return theta, problem.evaluate_table(theta)
 
 
 def _nested(overrides: dict[str, Any]) -> dict[str, Any]:
@@ -603,7 +633,10 @@ def problem_for(
         plan = build(case_scenario, memo)
         table = case_scenario.controllers[controller]
         assert isinstance(table, ControllerTable)
-        context = DesignContext(plan.nominal, case_scenario.sample_time, plan.trajectory, memo)
+        machine = dataclasses.replace(plan, controllers={})
+        context = DesignContext(
+            plan.nominal, case_scenario.sample_time, plan.trajectory, memo, machine=machine
+        )
         inputs = table.inputs(context)
         cases.append(Case(case_scenario, plan, seed, table, context, inputs))
     first = cases[0]

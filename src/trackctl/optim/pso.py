@@ -23,8 +23,9 @@ import numpy as np
 
 @dataclass(frozen=True)
 class PSOResult:
-    """Best position and fitness, the best fitness after each iteration, and the count of
-    fitness evaluations (particles × iterations, the initial swarm included).
+    """Best position and fitness, the best fitness after each iteration, the count of
+    fitness evaluations (particles × iterations, the initial swarm included), and each
+    particle's own best position (particles, n) and fitness (particles,).
     """
 
     best: np.ndarray
@@ -32,6 +33,8 @@ class PSOResult:
     history: list[float]
     evaluations: int
     converged: bool
+    personal_best: np.ndarray
+    personal_value: np.ndarray
 
 
 def minimize(
@@ -109,4 +112,6 @@ def minimize(
         history=history,
         evaluations=evaluations,
         converged=converged,
+        personal_best=p.copy(),
+        personal_value=pf.copy(),
     )
