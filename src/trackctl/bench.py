@@ -11,9 +11,11 @@ warm-up, over several repeats (median and min–max):
 2. batches (arm-steps/s): 1000 planar2 arms with different payloads, vmapped in chunks,
    and 256 UR5 arms with different stiffness in one vmap;
 3. controller step latency: one ``step`` called from Python through
-   ``core.realtime.HardwareStep`` (median and p99, µs), each controller on its own study's
-   plant and at its sample time, in a fresh process with synchronous dispatch, as a
-   hardware loop's process runs;
+   ``core.realtime.HardwareStep.packed`` (median and p99, µs; the measurement and the
+   reference written into one vector, as a hardware loop writes its samples in place; the
+   pytree call ``HardwareStep(obs, ref)`` beside it), each controller on its own study's
+   plant and at its sample time, in a fresh process pinned to one CPU with synchronous
+   dispatch, as a hardware loop's process runs on a core of its own;
 4. anchors in the same run: the planar2 loop as a numpy Python loop and as a numpy batch,
    hand-fused in one JAX ``lax.scan`` and compiled whole by numba (``trackctl.fused_loops``),
    the UR5 loop fused in JAX and as a Python loop around Pinocchio, and the 2-DOF PD loop
@@ -41,7 +43,7 @@ from jax.experimental.compilation_cache import compilation_cache
 
 from trackctl import fused_loops
 from trackctl.core.integrators import whole_periods
-from trackctl.core.realtime import HardwareStep, synchronous_dispatch
+from trackctl.core.realtime import HardwareStep, dedicated_cpu, synchronous_dispatch
 from trackctl.core.simulate import _closed_loop_jit, closed_loop
 from trackctl.core.types import Measurement, Reference
 from trackctl.errors import FieldError
@@ -497,13 +499,20 @@ def step_latency(
 ) -> dict[str, dict[str, Any]]:
     """Median and p99 (µs) of one controller ``step`` called from Python, per controller.
 
-    Measured in a fresh process that first calls ``synchronous_dispatch``, as a hardware
-    loop's process would (``step_latency_here`` does the work; see there).
+    Measured in a fresh process that first pins itself to one CPU (``dedicated_cpu``) and
+    calls ``synchronous_dispatch``, as a hardware loop's process would
+    (``step_latency_here`` does the work; see there).
     """
     import multiprocessing
 
-    with multiprocessing.get_context("spawn").Pool(1, initializer=synchronous_dispatch) as pool:
+    with multiprocessing.get_context("spawn").Pool(1, initializer=_latency_process) as pool:
         return pool.apply(step_latency_here, (calls, example_gains, in_loop))
+
+
+def _latency_process() -> None:
+    """A hardware loop's process: on one CPU, JAX dispatching on the calling thread."""
+    dedicated_cpu()
+    synchronous_dispatch()
 
 
 def step_latency_here(
@@ -516,10 +525,13 @@ def step_latency_here(
     ``example_gains`` from its table's example on that plant where the example fits (the
     quick bench: no design-time identification runs). It is driven by ``HardwareStep``
     (the hardware-loop entry point: the state held packed between calls), given that
-    plant's output a little off the reference's start, and each call is timed with
-    ``block_until_ready``. A kind no scenario uses runs on the first example plant that
-    accepts it, at 1 ms. With ``in_loop``, ``in_loop_us`` is the same step's compute inside
-    a scan (``in_loop_step_us``): what the call costs beyond it is the dispatch from Python.
+    plant's output a little off the reference's start: ``median`` and ``p99`` time
+    ``HardwareStep.packed`` on the measurement and reference packed once (a loop writing
+    its samples into that vector in place), ``call_median`` and ``call_p99`` the pytree
+    call ``HardwareStep(obs, ref)`` timed with ``block_until_ready``. A kind no scenario
+    uses runs on the first example plant that accepts it, at 1 ms. With ``in_loop``,
+    ``in_loop_us`` is the same step's compute inside a scan (``in_loop_step_us``): what the
+    call costs beyond it is the dispatch from Python.
     """
     owners = _owners()
     out: dict[str, dict[str, Any]] = {}
@@ -534,10 +546,17 @@ def step_latency_here(
         obs = Measurement.exact(plant.output(plant.initial_state(start_ref)) + 1e-3)
         step = HardwareStep(ctrl, jax.random.key(0))
         jax.block_until_ready(step(obs, ref))
-        times = []
+        call_times = []
         for _ in range(calls):
             begin = time.perf_counter_ns()
             jax.block_until_ready(step(obs, ref))
+            call_times.append((time.perf_counter_ns() - begin) / 1e3)
+        io = step.pack(obs, ref)
+        step.packed(io)
+        times = []
+        for _ in range(calls):
+            begin = time.perf_counter_ns()
+            step.packed(io)
             times.append((time.perf_counter_ns() - begin) / 1e3)
         median, p99 = float(np.median(times)), float(np.percentile(times, 99))
         if in_loop:
@@ -548,6 +567,8 @@ def step_latency_here(
             **extra,
             "median": median,
             "p99": p99,
+            "call_median": float(np.median(call_times)),
+            "call_p99": float(np.percentile(call_times, 99)),
             "plant": plant_name,
             "scenario": scenario,
             "sample_time_us": ts * 1e6,

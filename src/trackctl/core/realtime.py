@@ -47,6 +47,31 @@ def synchronous_dispatch() -> None:
     jax.config.update("jax_cpu_enable_async_dispatch", False)
 
 
+def dedicated_cpu(cpu: int | None = None) -> int:
+    """Pin this process to one CPU (default: the last it may run on), as a hardware loop runs
+    on a core of its own; return that CPU.
+
+    Call it before the process's first JAX computation: XLA sizes its thread pool from the
+    CPUs the process may use, and with one CPU a standalone call that XLA's runtime hands
+    to its pool (see the module) wakes one thread instead of several. On the 2-core machine
+    this halved the flexible link's laws' call (shuai 88 → 46 µs, predictive_lag 115 → 65)
+    and left one without pool work (l1) as it was.
+
+    Raises
+    ------
+    ValueError
+        On a ``cpu`` this process may not run on.
+    """
+    import os
+
+    allowed = sorted(os.sched_getaffinity(0))
+    chosen = allowed[-1] if cpu is None else cpu
+    if chosen not in allowed:
+        raise ValueError(f"cpu {chosen} is not one this process may run on ({allowed})")
+    os.sched_setaffinity(0, {chosen})
+    return chosen
+
+
 def compiled_step(controller) -> Callable:
     """``controller.step`` compiled for calls from Python: ``(state, obs, ref) -> (state, u)``.
 
