@@ -2,7 +2,8 @@
 
 Run from a checkout (``PYTHONPATH=src`` so that its ``src`` is the one profiled)::
 
-    PYTHONPATH=src python benchmarks/profile_reproduce.py flexible-lag planar2-ctc --seeds 5
+    PYTHONPATH=src python benchmarks/profile_reproduce.py flexible-lag planar2-ctc > a.jsonl
+    python benchmarks/profile_reproduce.py --summarize a.jsonl  # a markdown table of them
 
 Each named study is reproduced as ``make demo``'s worker does it (``reproduce._reproduce_part``:
 the persistent JAX cache on, a store file of its own, ``reproduce_one`` with the same
@@ -73,6 +74,8 @@ class Profile:
         self.inner: dict[str, float] = defaultdict(float)
         self.compile_in: dict[str, float] = defaultdict(float)
         self.trace = 0.0
+        self.by_event: dict[str, float] = defaultdict(float)  # s per trace/lower event
+        self.traced: dict[str, list[float]] = defaultdict(lambda: [0, 0.0])  # name: count, s
         self.backend = 0.0
         self.retrieval = 0.0
         self.programs = 0
@@ -106,6 +109,11 @@ class Profile:
         """``jax.monitoring`` duration listener: ``duration_secs`` (s) of ``event``."""
         if event in TRACE_EVENTS:
             self.trace += duration_secs
+            self.by_event[event] += duration_secs
+            kind = "trace" if event == TRACE_EVENTS[0] else "lower"
+            entry = self.traced[f"{kind}:{kwargs.get('fun_name', '?')}"]
+            entry[0] += 1
+            entry[1] += duration_secs
             self.compile_in[self.where()] += duration_secs
         elif event == BACKEND_EVENT:
             self.backend += duration_secs
@@ -268,6 +276,12 @@ def profile_one(name: str, seeds: int, out_dir: Path) -> dict[str, Any]:
         "import_jax_s": round(imported - import_start, 3),
         "compile_s": round(compile_total, 3),
         "trace_s": round(p.trace, 3),
+        "jaxpr_trace_s": round(p.by_event[TRACE_EVENTS[0]], 3),
+        "lower_s": round(p.by_event[TRACE_EVENTS[1]], 3),
+        "slowest_traces": [
+            [name, int(n), round(s, 2)]
+            for name, (n, s) in sorted(p.traced.items(), key=lambda kv: -kv[1][1])[:8]
+        ],
         "xla_compile_s": round(p.backend - p.retrieval, 3),
         "cache_load_s": round(p.retrieval, 3),
         "programs": p.programs,
@@ -302,16 +316,63 @@ def profile_one(name: str, seeds: int, out_dir: Path) -> dict[str, Any]:
     }
 
 
+def summarize(lines: list[dict[str, Any]]) -> str:
+    """A markdown table of JSON lines (one per study) with their sum, slowest study first."""
+    head = (
+        "| study | total s | cpu s | compile s (trace+lower / XLA) | programs (cache hits) "
+        "| cache-load s | design s | run s (stated/seed/sens) | record s | report s | other s |"
+    )
+    rows = [head, "|" + "---|" * 11]
+    keys: tuple[str, ...] = ("total_s", "cpu_s", "compile_s", "trace_s", "xla_compile_s")
+    keys += ("programs", "cache_hits", "cache_load_s", "design_s", "run_s", "record_s", "report_s")
+    stages = ("stated", "seed", "sensitivity")
+    total: dict[str, float] = defaultdict(float)
+
+    def row(name: str, d: dict[str, Any], by_stage: dict[str, float]) -> str:
+        split = "/".join(f"{by_stage.get(k, 0.0):.1f}" for k in stages)
+        other = d["other_s"] + d["ipc_s"] + d["load_s"]
+        return (
+            f"| {name} | {d['total_s']:.1f} | {d['cpu_s']:.1f} | {d['compile_s']:.1f} "
+            f"({d['trace_s']:.1f} / {d['xla_compile_s']:.1f}) | {d['programs']:.0f} "
+            f"({d['cache_hits']:.0f}) | {d['cache_load_s']:.1f} | {d['design_s']:.1f} | "
+            f"{d['run_s']:.1f} ({split}) | {d['record_s']:.1f} | {d['report_s']:.1f} | "
+            f"{other:.1f} |"
+        )
+
+    by_stage_sum: dict[str, float] = defaultdict(float)
+    for d in sorted(lines, key=lambda d: -d["total_s"]):
+        rows.append(row(d["study"], d, d["run_by_stage"]))
+        for k in (*keys, "other_s", "ipc_s", "load_s", "import_s"):
+            total[k] += d[k]
+        for k, v in d["run_by_stage"].items():
+            by_stage_sum[k] += v
+    rows.append(row(f"**sum ({len(lines)})**", total, by_stage_sum))
+    loads = [d["loadavg"][0] for d in lines]
+    rows.append("")
+    rows.append(
+        f"process start and imports, not in total: {total['import_s']:.1f} s; "
+        f"1-min load average {min(loads):.2f} to {max(loads):.2f}"
+    )
+    return "\n".join(rows)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Profile the named studies; 1 if a study's process failed."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("names", nargs="+", help="bundled scenarios (or scenario files)")
+    parser.add_argument(
+        "--summarize", action="store_true", help="names are JSON-lines files: print their table"
+    )
     parser.add_argument("--seeds", type=int, default=5, help="as make demo: 5")
     parser.add_argument("--out", type=Path, default=None, help="folder (default: a temporary one)")
     parser.add_argument(
         "--same-process", action="store_true", help="run every study here, one after another"
     )
     args = parser.parse_args(argv)
+    if args.summarize:
+        lines = [json.loads(x) for f in args.names for x in Path(f).read_text().splitlines() if x]
+        print(summarize(lines))
+        return 0
     with contextlib.ExitStack() as stack:
         out = args.out or Path(stack.enter_context(tempfile.TemporaryDirectory()))
         if len(args.names) == 1 or args.same_process:
