@@ -507,3 +507,31 @@ def test_preload_hold_removes_the_start_transient_on_the_load_task():
     assert set(hold) == set(cold) == TDC_KINDS
     assert all(v < 0.06 for v in hold.values()), hold
     assert all(v > 0.5 for v in cold.values()), cold
+
+
+def test_builds_sharing_a_design_memo_fit_the_identified_gain_once(monkeypatch):
+    """Two builds of industrial-tdc-gain with one (empty) memo dict: the first fills that dict
+    (an empty one is still the caller's), the second fits nothing again, and both give the
+    same gains bit for bit; a payload case (another model of the task) is fitted anew."""
+    from trackctl.scenarios.build import build
+
+    calls = []
+    for name in ("identify_single", "least_squares"):
+        original = getattr(tdc_gain, name)
+
+        def counted(*args, _original=original, _name=name, **kwargs):
+            calls.append(_name)
+            return _original(*args, **kwargs)
+
+        monkeypatch.setattr(tdc_gain, name, counted)
+    scenario = load_named("industrial-tdc-gain")
+    memo: dict = {}
+    first = build(scenario, memo)
+    fitted = len(calls)
+    assert fitted >= 2 and memo
+    second = build(scenario, memo)
+    assert len(calls) == fitted
+    for name in ("gain_identified", "gain_identified_ls"):
+        assert np.array_equal(first.controllers[name].gain, second.controllers[name].gain)
+    build(load_named("industrial-tdc-gain", ["nominal.payload_mass=1.0"]), memo)
+    assert len(calls) == 2 * fitted

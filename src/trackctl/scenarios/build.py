@@ -146,7 +146,11 @@ def build(scenario: Scenario, memo: dict | None = None) -> Plan:
         seed=scenario.seed,
     )
     context = DesignContext(
-        model=nominal, sample_time=ts, trajectory=trajectory, memo=memo or {}, machine=machine
+        model=nominal,
+        sample_time=ts,
+        trajectory=trajectory,
+        memo={} if memo is None else memo,
+        machine=machine,
     )
     controllers: dict[str, Any] = {}
     artifacts: dict[str, dict[str, Any]] = {}

@@ -424,14 +424,22 @@ class TDCGains(ControllerTable):
                     "gain", "a gain from the task needs the scenario's task trajectory"
                 )
             _check_span(identification, context)
-            gain = np.asarray(
-                task_mean_inertia(
-                    context.model,
-                    context.trajectory,
-                    context.sample_time,
-                    identification.duration,
-                )
+            key = (
+                "task_mean_inertia",
+                content_key(context.model, context.trajectory),
+                context.sample_time,
+                identification.duration,
             )
+            if key not in context.memo:
+                context.memo[key] = np.asarray(
+                    task_mean_inertia(
+                        context.model,
+                        context.trajectory,
+                        context.sample_time,
+                        identification.duration,
+                    )
+                )
+            gain = context.memo[key]
         else:
             gain = np.asarray(self.gain, dtype=float)
         return np.asarray(gain_matrix(gain, n, self.scale if scaled else 1.0))
@@ -459,9 +467,17 @@ class TDCGains(ControllerTable):
             if machine is not None
             else getattr(self.identification, "duration", context.sample_time)
         )
-        _, inertia = tdc_stability.task_inertia(
-            plant, context.trajectory, context.sample_time, duration
+        key = (
+            "task_inertia",
+            content_key(plant, context.trajectory),
+            context.sample_time,
+            duration,
         )
+        if key not in context.memo:
+            context.memo[key] = tdc_stability.task_inertia(
+                plant, context.trajectory, context.sample_time, duration
+            )[1]
+        inertia = context.memo[key]
         out["spectral_radius_max"] = float(tdc_stability.spectral_radius(inertia, gain).max())
         out["gain"] = np.asarray(gain).round(6).tolist()
         if isinstance(self.gain, DiagonalGain):
