@@ -259,3 +259,29 @@ def test_in_loop_step_time_is_the_step_compute_without_a_python_call():
     ref = Reference(jnp.zeros(2), jnp.zeros(2), jnp.zeros(2))
     state = pid.init(jax.random.key(0))
     assert 0 < in_loop_step_us(pid, state, obs, ref, steps=200) < 50.0
+
+
+def _pinned_affinity(cpu):
+    import os
+
+    from trackctl.core.realtime import dedicated_cpu
+
+    try:
+        chosen = dedicated_cpu(cpu)
+    except ValueError as exc:
+        return str(exc)
+    return chosen, sorted(os.sched_getaffinity(0))
+
+
+def test_dedicated_cpu_pins_the_process_to_one_cpu():
+    """In a fresh process: pinned to the last CPU it may use (its affinity is then that CPU
+    alone); a CPU outside its affinity is refused with a one-line error naming it."""
+    import multiprocessing
+    import os
+
+    allowed = sorted(os.sched_getaffinity(0))
+    with multiprocessing.get_context("spawn").Pool(1) as pool:
+        assert pool.apply(_pinned_affinity, (None,)) == (allowed[-1], [allowed[-1]])
+    with multiprocessing.get_context("spawn").Pool(1) as pool:
+        message = pool.apply(_pinned_affinity, (max(allowed) + 1000,))
+    assert message.startswith(f"cpu {max(allowed) + 1000} is not one this process may run on")
