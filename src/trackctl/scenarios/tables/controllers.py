@@ -321,6 +321,16 @@ def content_key(*trees: Any) -> tuple:
     return treedef, tuple(np.asarray(leaf).tobytes() for leaf in leaves)
 
 
+def task_memo(context: DesignContext, what: str, model: Any, duration: float, make) -> Any:
+    """``make()``, once per design memo for ``what`` on ``model``'s run of the task over
+    ``duration`` (s): keyed by the model's and the trajectory's content and the period.
+    """
+    key = (what, content_key(model, context.trajectory), context.sample_time, duration)
+    if key not in context.memo:
+        context.memo[key] = make()
+    return context.memo[key]
+
+
 def _task(identification: Identification | None, context: DesignContext) -> Any:
     """The task samples an ``identification`` table asks for, once per design memo."""
     if identification is None:
@@ -328,17 +338,16 @@ def _task(identification: Identification | None, context: DesignContext) -> Any:
     if context.trajectory is None:
         raise FieldError("gain", "a gain from the task needs the scenario's task trajectory")
     _check_span(identification, context)
-    key = (
+    duration = identification.duration
+    return task_memo(
+        context,
         "task",
-        content_key(context.model, context.trajectory),
-        context.sample_time,
-        identification.duration,
+        context.model,
+        duration,
+        lambda: tdc_gain.task_samples(
+            context.model, context.trajectory, context.sample_time, duration
+        ),
     )
-    if key not in context.memo:
-        context.memo[key] = tdc_gain.task_samples(
-            context.model, context.trajectory, context.sample_time, identification.duration
-        )
-    return context.memo[key]
 
 
 def identified_gain(identification: Identification, context: DesignContext) -> Any:
@@ -424,22 +433,18 @@ class TDCGains(ControllerTable):
                     "gain", "a gain from the task needs the scenario's task trajectory"
                 )
             _check_span(identification, context)
-            key = (
+            duration = identification.duration
+            gain = task_memo(
+                context,
                 "task_mean_inertia",
-                content_key(context.model, context.trajectory),
-                context.sample_time,
-                identification.duration,
-            )
-            if key not in context.memo:
-                context.memo[key] = np.asarray(
+                context.model,
+                duration,
+                lambda: np.asarray(
                     task_mean_inertia(
-                        context.model,
-                        context.trajectory,
-                        context.sample_time,
-                        identification.duration,
+                        context.model, context.trajectory, context.sample_time, duration
                     )
-                )
-            gain = context.memo[key]
+                ),
+            )
         else:
             gain = np.asarray(self.gain, dtype=float)
         return np.asarray(gain_matrix(gain, n, self.scale if scaled else 1.0))
@@ -467,17 +472,15 @@ class TDCGains(ControllerTable):
             if machine is not None
             else getattr(self.identification, "duration", context.sample_time)
         )
-        key = (
+        inertia = task_memo(
+            context,
             "task_inertia",
-            content_key(plant, context.trajectory),
-            context.sample_time,
+            plant,
             duration,
-        )
-        if key not in context.memo:
-            context.memo[key] = tdc_stability.task_inertia(
+            lambda: tdc_stability.task_inertia(
                 plant, context.trajectory, context.sample_time, duration
-            )[1]
-        inertia = context.memo[key]
+            )[1],
+        )
         out["spectral_radius_max"] = float(tdc_stability.spectral_radius(inertia, gain).max())
         out["gain"] = np.asarray(gain).round(6).tolist()
         if isinstance(self.gain, DiagonalGain):
