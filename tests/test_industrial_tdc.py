@@ -469,11 +469,12 @@ def test_a_preloaded_tdc_starts_at_the_torque_it_was_given():
 
 
 def test_preload_hold_removes_the_start_transient_on_the_load_task():
-    """industrial-tdc-load, 0.2 s, noise-free encoder: with preload = hold and the velocity
-    estimate's moving start, every TDC's command stays within 6 % of the true plant's peak
-    inverse-dynamics torque on the reference (66 N·m) of that torque over the first 0.2 s
-    (measured: 0.3-2.6 N·m); cold it departs by more than half of it (measured 79-160 N·m,
-    the arm falling for two periods and the velocity estimate starting at 0 on a moving arm)."""
+    """industrial-tdc-load, 0.2 s, noise-free encoder, the scenario's tuned gains: with
+    preload = hold and the velocity estimate's moving start, every TDC's command stays within
+    10 % of the true plant's peak inverse-dynamics torque on the reference (66 N·m) of that
+    torque over the first 0.2 s (measured 3.2-4.2 N·m, the encoder's counts through the
+    delayed acceleration); cold it departs by more than that peak (measured 174-564 N·m, the
+    arm falling for two periods and the velocity estimate starting at 0 on a moving arm)."""
 
     def departures(*overrides):
         scenario = load_named(
@@ -505,8 +506,8 @@ def test_preload_hold_removes_the_start_transient_on_the_load_task():
         'sensor.velocity.start="at_rest"',
     )
     assert set(hold) == set(cold) == TDC_KINDS
-    assert all(v < 0.06 for v in hold.values()), hold
-    assert all(v > 0.5 for v in cold.values()), cold
+    assert all(v < 0.1 for v in hold.values()), hold
+    assert all(v > 1.0 for v in cold.values()), cold
 
 
 def test_builds_sharing_a_design_memo_fit_the_identified_gain_once(monkeypatch):
