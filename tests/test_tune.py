@@ -67,8 +67,8 @@ class _Swarmed:
 def test_tuned_gains_are_the_best_particle_its_table_run_admits():
     """The swarm ranks particles 1, 2, 3 (and one +inf); the table run rejects 1 (as a
     single run that rounds past an effort limit the batch stayed under): 2 is taken, with
-    its table objective. With every particle rejected, the swarm's best comes back with
-    its non-finite objective."""
+    its table objective, after 2 table runs. With every particle rejected, the swarm's best
+    comes back with its non-finite objective after 3."""
     result = pso.PSOResult(
         best=np.array([1.0]),
         best_value=1.0,
@@ -78,12 +78,12 @@ def test_tuned_gains_are_the_best_particle_its_table_run_admits():
         personal_best=np.array([[3.0], [np.nan], [1.0], [2.0]]),
         personal_value=np.array([9.0, np.inf, 1.0, 4.0]),
     )
-    theta, value = tune._admissible_best(_Swarmed(), result)
-    assert theta.tolist() == [2.0] and value == 4.0
+    theta, value, checked = tune._admissible_best(_Swarmed(), result)
+    assert theta.tolist() == [2.0] and value == 4.0 and checked == 2
     every = _Swarmed()
     every.rejected = (1.0, 2.0, 3.0)
-    theta, value = tune._admissible_best(every, result)
-    assert theta.tolist() == [1.0] and value == np.inf
+    theta, value, checked = tune._admissible_best(every, result)
+    assert theta.tolist() == [1.0] and value == np.inf and checked == 3
 
 
 def test_projected_adam_reaches_the_bowl_minimum_and_a_bound():

@@ -490,8 +490,8 @@ def tune(
             iterations=200 if iterations is None else iterations,
             initial=problem.searched(start),
         )
-        best, after = _admissible_best(problem, result)
-        history, evaluations = result.history, result.evaluations
+        best, after, checked = _admissible_best(problem, result)
+        history, evaluations = result.history, result.evaluations + checked
     elif method == "grad":
         if any(p.log for p in problem.params):
             raise TuneError("a :log box is searched by --method pso only")
@@ -525,32 +525,36 @@ def tune(
     )
 
 
-def _admissible_best(problem: Problem, result: optim.PSOResult) -> tuple[np.ndarray, float]:
+def _admissible_best(problem: Problem, result: optim.PSOResult) -> tuple[np.ndarray, float, int]:
     """The swarm's best position that also passes when written into the scenario and run as
-    ``trackctl run`` runs it, and its objective there.
+    ``trackctl run`` runs it, its objective there, and the table runs that took (counted in
+    the tuning's evaluations).
 
     The swarm evaluates its particles in one vmapped batch, the scenario runs alone; the two
     round differently, and a closed loop that amplifies rounding (a quantizer's counts, a
     loop near its stability or effort edge) can then pass in one and fail in the other. The
     particles' own bests are tried from the best down; the first whose table run is
     admissible (finite: stable and, with an effort limit, within it) is taken. Where none
-    is, the swarm's best is returned with its non-finite table objective.
+    is, the swarm's best is returned with its non-finite table objective (``objective_after``
+    null in the JSON: no admissible gains were found).
     """
     order = np.argsort(result.personal_value, kind="stable")
     first = None
+    checked = 0
     for i in order:
         if not np.isfinite(result.personal_value[i]):
             break
         theta = np.clip(problem.natural(result.personal_best[i]), problem.low, problem.high)
         value = problem.evaluate_table(theta)
+        checked += 1
         if first is None:
             first = (theta, value)
         if np.isfinite(value):
-            return theta, value
+            return theta, value, checked
     if first is not None:
-        return first
+        return first[0], first[1], checked
     theta = np.clip(problem.natural(result.best), problem.low, problem.high)
-    return theta, problem.evaluate_table(theta)
+    return theta, problem.evaluate_table(theta), checked + 1
 
 
 def _nested(overrides: dict[str, Any]) -> dict[str, Any]:
