@@ -85,7 +85,7 @@ class AdaptiveTDC(eqx.Module):
     sample_time : jax.Array
         ``L = T`` (s).
     preload : TDCPreload or None
-        How it starts (``design`` gives a cold one by default; None: cold too).
+        How it starts (None: ``TDCPreload.cold``).
     """
 
     coupling: Param = param()
@@ -139,8 +139,6 @@ class AdaptiveTDC(eqx.Module):
         )
         start = jnp.diagonal(gain)
         require("gain", start > 0, "the adapted M̄ diagonal must start positive")
-        if preload is None:
-            preload = TDCPreload.cold(kp.shape[0])
         return cls(
             coupling=gain - jnp.diag(start),
             initial_gain=start,
@@ -160,11 +158,7 @@ class AdaptiveTDC(eqx.Module):
         estimate and the adaptation run from the first period).
         """
         zero = jnp.zeros_like(self.kp)
-        if self.preload is None:
-            return AdaptiveTDCState(
-                self.initial_gain, zero, zero, zero, zero, zero, jnp.zeros((), jnp.int32)
-            )
-        start, ts = self.preload, self.sample_time
+        start, ts = TDCPreload.given(self.preload, zero.shape[0]), self.sample_time
         return AdaptiveTDCState(
             self.initial_gain,
             zero + start.on(start.torque),

@@ -84,7 +84,7 @@ class RobustTDC(eqx.Module):
     sample_time : jax.Array
         ``T = L`` (s).
     preload : TDCPreload or None
-        How it starts (``design`` gives a cold one by default; None: cold too).
+        How it starts (None: ``TDCPreload.cold``).
     """
 
     gain: Param = param()
@@ -128,8 +128,6 @@ class RobustTDC(eqx.Module):
         (None: ``TDCPreload.cold``). Traceable.
         """
         gain, kp, kv = scaled_gains(gain, kp, kv, scale, kp_scale, kv_scale)
-        if preload is None:
-            preload = TDCPreload.cold(kp.shape[0])
         w = observer_bandwidth
         f1 = kv - 2.0 * w
         n = kp.shape[0]
@@ -156,16 +154,7 @@ class RobustTDC(eqx.Module):
         zero = jnp.zeros(n)
         stationary = self.noise_std**2 / (1.0 - self.alpha**2)
         P = jnp.zeros((n, 3, 3)).at[:, 2, 2].set(stationary)
-        if self.preload is None:
-            return RobustTDCState(
-                z=jnp.zeros((2, n)),
-                x=jnp.zeros((3, n)),
-                P=P,
-                tau=zero,
-                z2_prev=zero,
-                count=jnp.zeros((), dtype=jnp.int32),
-            )
-        start, ts = self.preload, self.sample_time
+        start, ts = TDCPreload.given(self.preload, n), self.sample_time
         pos, vel = zero + start.on(start.pos), zero + start.on(start.vel)
         return RobustTDCState(
             z=jnp.stack([pos, vel]),

@@ -113,6 +113,11 @@ class TDCPreload(eqx.Module):
         return cls(torque=zero, pos=zero, vel=zero, acc=zero, servoing=False)
 
     @classmethod
+    def given(cls, preload: TDCPreload | None, n: int) -> TDCPreload:
+        """``preload``, or the cold start for ``n`` joints where it is None."""
+        return cls.cold(n) if preload is None else preload
+
+    @classmethod
     def hold(cls, torque: Any, pos: Any, vel: Any, acc: Any) -> TDCPreload:
         """A start already servoing: ``torque`` (N·m) on the reference's ``pos`` (rad),
         ``vel`` (rad/s) and ``acc`` (rad/s²) at ``t = 0``.
@@ -156,7 +161,7 @@ class TimeDelayControl(eqx.Module):
     sample_time : jax.Array
         ``L = Ts`` (s).
     preload : TDCPreload or None
-        How it starts (``design`` gives a cold one by default; None: cold too).
+        How it starts (None: ``TDCPreload.cold``).
     """
 
     gain: Param = param()
@@ -184,20 +189,15 @@ class TimeDelayControl(eqx.Module):
         ``preload`` how it starts (None: ``TDCPreload.cold``). Traceable.
         """
         gain, kp, kv = scaled_gains(gain, kp, kv, scale, kp_scale, kv_scale)
-        if preload is None:
-            preload = TDCPreload.cold(kp.shape[0])
         return cls(gain=gain, kp=kp, kv=kv, sample_time=sample_time, preload=preload)
 
     def init(self, key: jax.Array):
-        """``(τ(t − L), q(t − L), q(t − 2L), periods seen)``: empty (the count at 0; also
-        without a ``preload``), or preloaded on the reference (the count at 2, the delay
-        estimate ready).
+        """``(τ(t − L), q(t − L), q(t − 2L), periods seen)``: empty (the count at 0), or
+        preloaded on the reference (the count at 2, the delay estimate ready).
         """
         n = self.kp.shape[0]
         zero = jnp.zeros(n)
-        if self.preload is None:
-            return zero, zero, zero, jnp.zeros((), dtype=jnp.int32)
-        start, ts = self.preload, self.sample_time
+        start, ts = TDCPreload.given(self.preload, n), self.sample_time
         return (
             zero + start.on(start.torque),
             zero + start.on(start.position(1, ts)),
