@@ -182,3 +182,29 @@ def test_table_fields_declare_their_si_units():
     printed = dict(_params(flexible(payload="200 g", length="110 cm")))
     assert printed["payload"] == "0.2 kg" and printed["length"] == "1.1 m"
     assert printed["density"] == "2730 kg/m³" and printed["damping_ratio"] == "0"
+
+
+def test_a_scenarios_error_bound_ends_a_run_whose_error_passes_it():
+    """``error_bound`` reaches the loop: planar2-ctc's PD for 1 s is ok as written and, with a
+    bound below its own peak error, unstable one period after the first period past it (the
+    peak comes from the unbounded run's trace, 1e-12 s)."""
+    import numpy as np
+
+    from helpers import run_by_name
+
+    def pd(*extra):
+        scenario = scenarios.load_named(
+            "planar2-ctc", ["duration=1", "metrics.final_window=0.5", *extra]
+        )
+        kept = {"pd": scenario.controllers["pd"]}
+        return run_by_name(scenario.model_copy(update={"controllers": kept}))["pd"]
+
+    free = pd()
+    assert free.status() == "ok"
+    trace = free.trace()
+    error = np.abs(trace.reference - trace.output[:, :2]).max(axis=1)
+    bound = 0.5 * float(error.max())
+    k = int(np.argmax(error > bound))
+    lost = pd(f"error_bound={bound!r}")
+    assert lost.status() == "unstable"
+    assert lost.trace().diverged_at == pytest.approx((k + 1) * 1e-3, abs=1e-12)

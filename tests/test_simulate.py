@@ -46,6 +46,24 @@ def test_state_bound_marks_divergence():
     assert trace.diverged_at == pytest.approx(bad, abs=1e-12)
 
 
+def test_error_bound_marks_a_lost_run_one_period_after_its_error_passes():
+    """With the gains off the arm falls; the first period ``k`` whose tracking error passes
+    0.1 rad ends the run at ``t_{k+1}``, the state itself far inside ``state_bound``; the
+    periods before are those of the unbounded run, bit for bit.
+    """
+    limp = PD(kp=jnp.zeros(2), kd=jnp.zeros(2))
+    free = run(limp, duration=2.0)
+    error = np.abs(free.reference - free.output[:, :2]).max(axis=1)
+    k = int(np.argmax(error > 0.1))
+    assert 0 < k < len(error) - 1 and free.status == "ok"
+    lost = run(limp, duration=2.0, error_bound=0.1)
+    assert lost.status == "unstable"
+    assert lost.diverged_at == pytest.approx((k + 1) * 1e-3, abs=1e-12)
+    assert lost.valid[: k + 1].all() and not lost.valid[k + 1 :].any()
+    assert np.array_equal(lost.state[: k + 1], free.state[: k + 1])
+    assert np.abs(lost.state).max() < 1e3
+
+
 def test_saturation_limits_applied_torque():
     trace = run(actuator=Saturation(limit=jnp.array([30.0, 10.0])))
     assert np.all(np.abs(trace.command) <= np.array([30.0, 10.0]) + 1e-12)
@@ -86,3 +104,23 @@ def test_unrecorded_loop_keeps_final_state_and_squared_error():
     np.testing.assert_allclose(bare.final_state, full.final_state, rtol=1e-12)
     error = np.asarray(full.samples.reference - full.samples.output[:, :2])
     np.testing.assert_allclose(bare.sums.error_sq_sum, (error**2).sum(0), rtol=1e-12)
+
+
+def test_unrecorded_loop_ends_a_lost_run_where_the_recorded_one_does():
+    """``error_bound`` acts in the loop without records as in the recorded one: the same
+    divergence time and final state (exact).
+    """
+    import jax
+
+    from trackctl.core.chains import ActuatorChain, SensorChain
+    from trackctl.core.simulate import closed_loop
+    from trackctl.core.timing import LoopTiming
+
+    limp = PD(kp=jnp.zeros(2), kd=jnp.zeros(2))
+    args = (ARM, limp, REF, SensorChain(), ActuatorChain(), jnp.zeros(4), jax.random.key(0))
+    kw = {"timing": LoopTiming(sample_time=1e-3, n_periods=2000, substeps=1, error_bound=0.1)}
+    full = jax.jit(lambda: closed_loop(*args, **kw))()
+    bare = jax.jit(lambda: closed_loop(*args, **kw, record=False))()
+    assert np.isfinite(float(full.diverged_at)) and float(full.diverged_at) < 2.0
+    assert float(bare.diverged_at) == float(full.diverged_at)
+    assert np.array_equal(bare.final_state, full.final_state)

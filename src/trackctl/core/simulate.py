@@ -17,13 +17,16 @@ Randomness: the run key is split once before the loop into one key per period (a
 vectorised split outside the scan; deriving each period's key inside it cost a threefry hash
 per step), and that key goes to the sensor chain.
 
-Divergence guard: if ``x_{k+1}`` is non-finite or leaves ``|x| <= state_bound``, the run is
-marked unstable at ``t_{k+1}``, the plant and component states freeze at their last good
-values, and the remaining rows are flagged invalid. Nothing raises.
+Divergence guard: if ``x_{k+1}`` is non-finite or leaves ``|x| <= state_bound``, or (with a
+finite ``error_bound``, a drive's following-error limit) period ``k``'s tracking error leaves
+``|e| <= error_bound``, the run is marked unstable at ``t_{k+1}``, the plant and component
+states freeze at their last good values, and the remaining rows are flagged invalid.
+Nothing raises.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any, NamedTuple
 
 import equinox as eqx
@@ -150,6 +153,9 @@ def closed_loop(
         x_new = hold_and_integrate(plant, t, x, u, h, timing.substeps)
         # one reduction: a NaN or an infinity fails the comparison as an overlarge value does
         bad = jnp.logical_not(jnp.all(jnp.abs(x_new) <= finite_bound))
+        if np.isfinite(timing.error_bound):
+            error = accumulators.tracking_error(plant, ref, y)
+            bad = bad | jnp.logical_not(jnp.all(jnp.abs(error) <= timing.error_bound))
         alive_new = alive & jnp.logical_not(bad)
         diverged_at_new = jnp.where(alive & bad, t + ts, diverged_at)
         if not record:
@@ -291,6 +297,7 @@ def simulate(
     x0: jax.Array | None = None,
     seed: int = 0,
     state_bound: float = DEFAULT_STATE_BOUND,
+    error_bound: float = math.inf,
 ) -> Trace:
     """Run one closed loop and return its ``Trace``.
 
@@ -316,13 +323,15 @@ def simulate(
         Run seed: the same seed gives a bit-identical trace.
     state_bound : float
         Divergence bound on ``max |x|``.
+    error_bound : float
+        Following-error bound on ``max |e|`` (the tracking error's units); none by default.
 
     Raises
     ------
     ValueError
         If the timing relations do not hold (both numbers are named).
     """
-    timing = LoopTiming.of(sample_time, duration, plant_step, state_bound)
+    timing = LoopTiming.of(sample_time, duration, plant_step, state_bound, error_bound=error_bound)
     if x0 is None:
         x0 = start_on_reference(plant, trajectory)
     result = _closed_loop_jit(

@@ -9,6 +9,7 @@ timing from here.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,6 +55,9 @@ class LoopTiming:
         A state with ``max |x|`` above this is declared diverged.
     final_from : int
         First period of the final window of ``final_max``.
+    error_bound : float
+        A tracking error with ``max |e|`` above this (the error's units: rad for joints) is
+        declared lost, as a drive's following-error fault stops a machine; ``inf``: none.
     """
 
     sample_time: float
@@ -61,6 +65,7 @@ class LoopTiming:
     substeps: int
     state_bound: float = DEFAULT_STATE_BOUND
     final_from: int = 0
+    error_bound: float = math.inf
 
     @classmethod
     def of(
@@ -70,10 +75,12 @@ class LoopTiming:
         plant_step: float | None = None,
         state_bound: float = DEFAULT_STATE_BOUND,
         final_window: float | None = None,
+        error_bound: float = math.inf,
     ) -> LoopTiming:
         """The timing of a run of ``duration`` (s) at ``sample_time`` (s), RK4 steps of
         ``plant_step`` (s; default one per period), with a final window of
-        ``final_window`` (s; default: the whole run).
+        ``final_window`` (s; default: the whole run) and a following-error bound
+        ``error_bound`` (default none).
 
         Raises
         ------
@@ -92,7 +99,9 @@ class LoopTiming:
                     f"{duration} s)"
                 )
             final_from = first_in_window(n_periods, sample_time, final_window)
-        return cls(sample_time, n_periods, substeps, float(state_bound), final_from)
+        return cls(
+            sample_time, n_periods, substeps, float(state_bound), final_from, float(error_bound)
+        )
 
     @property
     def duration(self) -> float:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from functools import partial
 from typing import Any, TypeVar
@@ -72,6 +73,7 @@ def timing(scenario: Scenario) -> LoopTiming:
             plant_step,
             scenario.state_bound,
             scenario.metrics.window(scenario.duration),
+            math.inf if scenario.error_bound is None else scenario.error_bound,
         )
     except ValueError as exc:
         raise ScenarioError(scenario.source, "metrics.final_window", str(exc)) from None

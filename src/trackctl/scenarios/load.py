@@ -435,6 +435,7 @@ def validate(raw: dict[str, Any], source: str, sensitivity: bool = True) -> Scen
         duration=top.duration,
         seed=top.seed,
         state_bound=top.state_bound,
+        error_bound=top.error_bound,
         assumptions=top.assumptions,
         controllers=controllers,
         identification=top.identification,

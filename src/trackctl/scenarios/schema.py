@@ -8,6 +8,8 @@ A scenario file (TOML) has these top-level keys::
     duration                   length of each run (s)
     seed                       default run seed
     state_bound                max |x| before a run is declared unstable
+    error_bound                max |tracking error| (rad for joints) before a run is
+                               declared unstable: a drive's following-error fault; optional
     assumptions                list of "what we chose and why" lines for the report
     [plant]                    the true plant: kind + its parameters
     [nominal]                  the model given to controllers: keys of [plant] whose values
@@ -203,6 +205,7 @@ class ScenarioFile(Strict):
     duration: PositiveTime
     seed: Annotated[int, Ge(0), Le(MAX_SEED)] = 0
     state_bound: Annotated[float, Gt(0)] = 1e6
+    error_bound: Annotated[float, Gt(0)] | None = None
     assumptions: list[str] = Field(default_factory=list)
     plant: dict[str, Any]
     nominal: dict[str, Any] = Field(default_factory=dict)
@@ -236,6 +239,7 @@ class Scenario(Strict):
     duration: float
     seed: int
     state_bound: float
+    error_bound: float | None
     assumptions: list[str]
     plant: ComponentTable
     nominal: ComponentTable
