@@ -468,6 +468,45 @@ def test_a_preloaded_tdc_starts_at_the_torque_it_was_given():
     np.testing.assert_allclose(tau, gain @ start.acc, rtol=0, atol=1e-12)
 
 
+def test_a_tdc_with_a_torque_limit_holds_the_torque_the_drive_applied():
+    """Each TDC given the drive's limit commands what its unlimited twin commands (exact: the
+    command goes out unclipped, the drive clips it) but holds that command clipped to the
+    limit as τ(t − L): its second command is the twin's second command from the same state
+    with τ(t − L) replaced by the clipped first command."""
+    from trackctl.controllers.tdc import TDCPreload, TimeDelayControl
+
+    ts, limit = 0.002, jnp.array([5.0, 2.0])
+    gain = jnp.array([[1.5, 0.2], [0.2, 0.4]])
+    kp, kv = jnp.array([400.0, 300.0]), jnp.array([40.0, 35.0])
+    start = TDCPreload.hold(
+        torque=jnp.array([4.0, -1.0]), pos=jnp.zeros(2), vel=jnp.zeros(2), acc=jnp.zeros(2)
+    )
+    ref = Reference(pos=jnp.array([0.1, -0.05]), vel=jnp.zeros(2), acc=jnp.zeros(2))
+    obs = Measurement.exact(jnp.zeros(4))
+    designs = [
+        lambda **kw: TimeDelayControl.design(gain, kp, kv, ts, preload=start, **kw),
+        lambda **kw: AdaptiveTDC.design(gain, kp, kv, ts, preload=start, **kw),
+        lambda **kw: RobustTDC.design(gain, kp, kv, ts, noise_std=1e-5, preload=start, **kw),
+    ]
+    for design in designs:
+        free, limited = design(), design(torque_limit=limit)
+        s_free, u_free = free.step(free.init(jax.random.key(0)), obs, ref)
+        s_lim, u_lim = limited.step(limited.init(jax.random.key(0)), obs, ref)
+        assert np.any(np.abs(u_free) > limit), "the test must saturate"
+        np.testing.assert_array_equal(u_lim, u_free)
+        applied = jnp.clip(u_free, -limit, limit)
+        held = (
+            (applied, *s_free[1:])
+            if type(s_free) is tuple
+            else eqx.tree_at(lambda state: state.tau, s_free, applied)
+        )
+        _, u2_free = free.step(held, obs, ref)
+        _, u2_lim = limited.step(s_lim, obs, ref)
+        np.testing.assert_array_equal(u2_lim, u2_free)
+        _, u2_wound = free.step(s_free, obs, ref)
+        assert not np.allclose(u2_wound, u2_lim), "holding the unclipped command must differ"
+
+
 def test_preload_hold_removes_the_start_transient_on_the_load_task():
     """industrial-tdc-load, 0.2 s, noise-free encoder, the scenario's tuned gains: with
     preload = hold and the velocity estimate's moving start, every TDC's command stays within

@@ -74,3 +74,26 @@ def test_feedforward_is_exact_on_a_matched_model():
     assert status == "ok" and matched < 1e-3 and pd > 0.1
     _, mismatched = rms_of([ff], "ff")
     assert matched < mismatched < pd
+
+
+def test_held_torque_applied_takes_the_tightest_drive_saturation():
+    """``held_torque = "applied"`` gives the TDC its scenario's saturation limit per joint,
+    the tightest of the chain's stages (exact); ``"commanded"`` none; a chain without
+    saturation, or with another stage after the clip, is one error naming the key."""
+    from trackctl.errors import ScenarioError
+
+    def built(*actuator, held="applied"):
+        overrides = [
+            *actuator,
+            f'controllers.tdc={{kind="tdc", gain={FULL_GAIN}, kp=400.0, kv=40.0, '
+            f'held_torque="{held}"}}',
+        ]
+        return build(load_named("planar2-ctc", overrides)).controllers["tdc"]
+
+    drive = 'actuator.drive={kind="saturation", limit=[30.0, 10.0]}'
+    tight = 'actuator.tight={kind="saturation", limit=[50.0, 4.0]}'
+    np.testing.assert_array_equal(built(drive, tight).torque_limit, [30.0, 4.0])
+    assert built(drive, held="commanded").torque_limit is None
+    for actuator in ([], [drive, 'actuator.rate={kind="rate_limit", rate=1000.0}']):
+        with pytest.raises(ScenarioError, match="controllers.tdc.*held_torque.*saturation"):
+            built(*actuator)

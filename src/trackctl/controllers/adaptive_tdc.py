@@ -46,7 +46,7 @@ import jax
 import jax.numpy as jnp
 
 from trackctl.controllers.errors import joint_errors, measured_joints
-from trackctl.controllers.tdc import TDCPreload, central_acceleration, scaled_gains
+from trackctl.controllers.tdc import TDCPreload, central_acceleration, scaled_gains, within
 from trackctl.core.params import Param, param, require
 from trackctl.core.types import Measurement, Reference
 
@@ -86,6 +86,9 @@ class AdaptiveTDC(eqx.Module):
         ``L = T`` (s).
     preload : TDCPreload or None
         How it starts (None: ``TDCPreload.cold``).
+    torque_limit : jax.Array or None, shape (n,)
+        The drive's limit (N·m): ``τ(t − L)`` is the command clipped to it, the torque
+        applied; None: the command as computed.
     """
 
     coupling: Param = param()
@@ -98,6 +101,7 @@ class AdaptiveTDC(eqx.Module):
     kv: Param = param()
     sample_time: Param = param()
     preload: TDCPreload | None = None
+    torque_limit: Param | None = None
 
     @classmethod
     def design(
@@ -114,6 +118,7 @@ class AdaptiveTDC(eqx.Module):
         kp_scale: float | jax.Array = 1.0,
         kv_scale: float | jax.Array = 1.0,
         preload: TDCPreload | None = None,
+        torque_limit: jax.Array | None = None,
     ) -> AdaptiveTDC:
         """Adaptive TDC starting from ``M̄ = scale · gain`` (n, n; kg·m²; ``scale``
         dimensionless, a tuned design input): its diagonal adapts within
@@ -122,7 +127,9 @@ class AdaptiveTDC(eqx.Module):
         The injected error dynamics are ``K_p = kp_scale · kp`` (1/s²) and
         ``K_v = kv_scale · kv`` (1/s) (``kp_scale``, ``kv_scale`` dimensionless, default 1:
         design inputs a tuning swarm moves); ``preload`` how it starts (None:
-        ``TDCPreload.cold``; servoing, it adapts from the first period).
+        ``TDCPreload.cold``; servoing, it adapts from the first period); ``torque_limit``
+        the drive's limit per joint (N·m), to which the held ``τ(t − L)`` is clipped (None:
+        the command as computed; the update's ``u(t − L)`` is the injection either way).
 
         Raises
         ------
@@ -150,6 +157,7 @@ class AdaptiveTDC(eqx.Module):
             kv=kv,
             sample_time=sample_time,
             preload=preload,
+            torque_limit=torque_limit,
         )
 
     def init(self, key: jax.Array) -> AdaptiveTDCState:
@@ -190,7 +198,8 @@ class AdaptiveTDC(eqx.Module):
         ready = c >= 2
         m_bar = self.coupling + jnp.diag(gain)
         tau = m_bar @ u + jnp.where(ready, state.tau - m_bar @ acc1, 0.0)
-        return AdaptiveTDCState(gain, tau, u, q, q1, q2, c + 1), tau
+        held = within(tau, self.torque_limit)
+        return AdaptiveTDCState(gain, held, u, q, q1, q2, c + 1), tau
 
     def final_indices(self, state: AdaptiveTDCState, plant: object) -> dict[str, jax.Array]:
         """``gain_change``: the adapted diagonal's mean ratio to its start at the end of the run,

@@ -35,7 +35,9 @@ of eq. 25 at ``t − L``. As in ``TimeDelayControl`` a cold start runs the first
 periods without the delay estimate, the observer and the filter starting at rest on the
 first measurement; preloaded (a ``TDCPreload``), they start on the reference's position
 and velocity, ``τ(t − L)`` at the torque the machine needed there, and the delay estimate
-runs from the first period.
+runs from the first period. With a ``torque_limit`` (the drive's, N·m) the held ``τ(t − L)``
+is the command clipped to it, the torque applied (``trackctl.controllers.tdc.within``); the
+command goes out unclipped.
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from trackctl.controllers.tdc import TDCPreload, scaled_gains
+from trackctl.controllers.tdc import TDCPreload, scaled_gains, within
 from trackctl.core.params import Param, param
 from trackctl.core.types import Measurement, Reference
 
@@ -85,6 +87,9 @@ class RobustTDC(eqx.Module):
         ``T = L`` (s).
     preload : TDCPreload or None
         How it starts (None: ``TDCPreload.cold``).
+    torque_limit : jax.Array or None, shape (n,)
+        The drive's limit (N·m): ``τ(t − L)`` is the command clipped to it, the torque
+        applied; None: the command as computed.
     """
 
     gain: Param = param()
@@ -98,6 +103,7 @@ class RobustTDC(eqx.Module):
     process_std: Param = param()
     sample_time: Param = param()
     preload: TDCPreload | None = None
+    torque_limit: Param | None = None
 
     @classmethod
     def design(
@@ -116,6 +122,7 @@ class RobustTDC(eqx.Module):
         kp_scale: float | jax.Array = 1.0,
         kv_scale: float | jax.Array = 1.0,
         preload: TDCPreload | None = None,
+        torque_limit: jax.Array | None = None,
     ) -> RobustTDC:
         """Eq. 28 with gain ``M̄ = scale · gain`` (n, n; kg·m²), ``K_p = kp_scale · kp``
         (1/s²) and ``K_v = kv_scale · kv`` (1/s) (``scale``, ``kp_scale``, ``kv_scale``
@@ -125,7 +132,8 @@ class RobustTDC(eqx.Module):
         the filter assumes: AR(1)
         ``noise_alpha`` and ``noise_std`` (rad), ``white_std`` (rad), process noises
         ``process_std`` of z₁ (rad) and z₂ (rad/s) per period; ``preload`` how it starts
-        (None: ``TDCPreload.cold``). Traceable.
+        (None: ``TDCPreload.cold``); ``torque_limit`` the drive's limit per joint (N·m), to
+        which the held ``τ(t − L)`` is clipped (None: the command as computed). Traceable.
         """
         gain, kp, kv = scaled_gains(gain, kp, kv, scale, kp_scale, kv_scale)
         w = observer_bandwidth
@@ -143,6 +151,7 @@ class RobustTDC(eqx.Module):
             process_std=jnp.asarray(process_std, dtype=jnp.float64),
             sample_time=sample_time,
             preload=preload,
+            torque_limit=torque_limit,
         )
 
     def init(self, key: jax.Array) -> RobustTDCState:
@@ -221,5 +230,6 @@ class RobustTDC(eqx.Module):
         A, Q = self._matrices()
         x = jnp.einsum("nij,jn->in", A, x) + jnp.stack([jnp.zeros(n), T * z2_dot, jnp.zeros(n)])
         P = jnp.einsum("nij,njk,nlk->nil", A, P, A) + Q
-        new = RobustTDCState(z=z, x=x, P=P, tau=tau, z2_prev=z2_hat, count=state.count + 1)
+        held = within(tau, self.torque_limit)
+        new = RobustTDCState(z=z, x=x, P=P, tau=held, z2_prev=z2_hat, count=state.count + 1)
         return new, tau

@@ -14,7 +14,11 @@ spectral radius ``ρ(I − M⁻¹M̄) < 1``, computed along a task by
 imply). The delayed acceleration comes from
 the measured positions by the central difference 001 quotes (Wang et al., its ref. [30]):
 ``q̈(t − L) = (q(t) − 2 q(t − L) + q(t − 2L)) / L²``. ``τ(t − L)`` is the controller's own
-last command.
+last command; with a ``torque_limit`` (the drive's, N·m) it holds that command clipped to the
+limit, the torque the saturated drive applied, which eqs. 4–5 assume, not a command the plant
+never received (without one, a saturating drive leaves the held command winding up). The
+command itself goes out unclipped, so what the law asked for stays visible beside what the
+drive gave.
 
 *Start-up (not in 001):* cold (``preload`` None), the position history starts filled with
 the first measurement and the last command with zero, so the first two periods run without
@@ -144,6 +148,14 @@ class TDCPreload(eqx.Module):
         return self.vel - periods * sample_time * self.acc
 
 
+def within(tau: jax.Array, limit: jax.Array | None) -> jax.Array:
+    """``τ`` clipped to ``[−limit, limit]`` (N·m) per joint, or ``τ`` where ``limit`` is None:
+    the torque a saturated drive applies, the one a time-delay controller holds as
+    ``τ(t − L)``.
+    """
+    return tau if limit is None else jnp.clip(tau, -limit, limit)
+
+
 def central_acceleration(q, q1, q2, sample_time) -> jax.Array:
     """``q̈(t − L)`` from ``q(t), q(t − L), q(t − 2L)``: ``(q − 2 q₁ + q₂) / L²``."""
     return (q - 2.0 * q1 + q2) / sample_time**2
@@ -162,6 +174,9 @@ class TimeDelayControl(eqx.Module):
         ``L = Ts`` (s).
     preload : TDCPreload or None
         How it starts (None: ``TDCPreload.cold``).
+    torque_limit : jax.Array or None, shape (n,)
+        The drive's limit (N·m): ``τ(t − L)`` is the command clipped to it, the torque
+        applied; None: the command as computed.
     """
 
     gain: Param = param()
@@ -169,6 +184,7 @@ class TimeDelayControl(eqx.Module):
     kv: Param = param()
     sample_time: Param = param()
     preload: TDCPreload | None = None
+    torque_limit: Param | None = None
 
     @classmethod
     def design(
@@ -182,14 +198,24 @@ class TimeDelayControl(eqx.Module):
         kp_scale: float | jax.Array = 1.0,
         kv_scale: float | jax.Array = 1.0,
         preload: TDCPreload | None = None,
+        torque_limit: jax.Array | None = None,
     ) -> TimeDelayControl:
         """Eq. 6 with ``M̄ = scale · gain`` (n, n; kg·m²), ``K_p = kp_scale · kp`` (1/s²) and
         ``K_v = kv_scale · kv`` (1/s); ``scale``, ``kp_scale``, ``kv_scale`` are dimensionless
         factors (default 1, the table's own values), design inputs a tuning swarm moves;
-        ``preload`` how it starts (None: ``TDCPreload.cold``). Traceable.
+        ``preload`` how it starts (None: ``TDCPreload.cold``); ``torque_limit`` the drive's
+        limit per joint (N·m), to which the held ``τ(t − L)`` is clipped (None: the command as
+        computed). Traceable.
         """
         gain, kp, kv = scaled_gains(gain, kp, kv, scale, kp_scale, kv_scale)
-        return cls(gain=gain, kp=kp, kv=kv, sample_time=sample_time, preload=preload)
+        return cls(
+            gain=gain,
+            kp=kp,
+            kv=kv,
+            sample_time=sample_time,
+            preload=preload,
+            torque_limit=torque_limit,
+        )
 
     def init(self, key: jax.Array):
         """``(τ(t − L), q(t − L), q(t − 2L), periods seen)``: empty (the count at 0), or
@@ -219,4 +245,4 @@ class TimeDelayControl(eqx.Module):
         ).sum(-1)
         ready = count >= 2
         tau = (self.gain * injection[None, :]).sum(-1) + jnp.where(ready, estimate, 0.0)
-        return (tau, q, q1, count + 1), tau
+        return (within(tau, self.torque_limit), q, q1, count + 1), tau

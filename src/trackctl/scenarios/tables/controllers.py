@@ -17,6 +17,7 @@ import jax
 import numpy as np
 from annotated_types import Ge, Gt, Le, Len, Lt, MinLen
 
+from trackctl.actuation.saturation import Saturation
 from trackctl.controllers.adaptive_tdc import AdaptiveTDC
 from trackctl.controllers.ctc import ComputedTorque
 from trackctl.controllers.feedforward import DynamicFeedforward
@@ -117,6 +118,28 @@ def _holding_torque(context: DesignContext) -> np.ndarray:
         raise FieldError("preload", "hold needs a plant with inverse dynamics")
     ref = context.trajectory.reference(0.0)
     return np.asarray(plant.inverse_dynamics(ref.pos, ref.vel, ref.acc))
+
+
+def _drive_limit(context: DesignContext) -> np.ndarray:
+    """The per-joint torque limit (N·m) of the scenario's actuator chain: the tightest of its
+    saturation stages, the torque the drive applies for any larger command.
+
+    Raises
+    ------
+    FieldError
+        On ``held_torque`` when no machine is at hand, or its actuator chain is not made of
+        saturation stages only (another stage would change the torque after the clip).
+    """
+    chain = getattr(context.machine, "actuator", None)
+    stages = getattr(chain, "stages", ())
+    if not stages or not all(isinstance(s, Saturation) for s in stages):
+        raise FieldError(
+            "held_torque",
+            "applied needs the scenario's actuator chain to be saturation stages only",
+        )
+    n = _joints(context)
+    limits = [np.broadcast_to(np.asarray(s.limit, dtype=float), (n,)) for s in stages]
+    return np.min(limits, axis=0)
 
 
 @register("controller", "pid")
@@ -395,7 +418,9 @@ class TDCGains(ControllerTable):
     (its inverse dynamics there: gravity, payload, friction of the starting rates, inertia)
     and its position history (and robust TDC's observer and filter) on the reference
     (``"none"``: a cold start, ``τ(t − L) = 0`` and the first periods without the delay
-    estimate).
+    estimate). ``held_torque = "applied"`` holds as ``τ(t − L)`` the command clipped to the
+    scenario's actuator saturation, the torque the drive applied (``"commanded"``, the
+    default: the command as computed, which a saturating drive never delivered).
     """
 
     gain: GainSpec
@@ -406,6 +431,7 @@ class TDCGains(ControllerTable):
     kp_scale: Annotated[float, Gt(0)] = 1.0
     kv_scale: Annotated[float, Gt(0)] = 1.0
     preload: Literal["none", "hold"] = "none"
+    held_torque: Literal["commanded", "applied"] = "commanded"
 
     example = {"gain": [2.0, 0.5], "kp": 100.0, "kv": 20.0}
 
@@ -508,6 +534,8 @@ class TDCGains(ControllerTable):
             out["preload"] = TDCPreload.hold(_holding_torque(context), ref.pos, ref.vel, ref.acc)
         else:
             out["preload"] = TDCPreload.cold(_joints(context))
+        if self.held_torque == "applied":
+            out["torque_limit"] = _drive_limit(context)
         return out
 
 
