@@ -348,7 +348,7 @@ def test_shared_identification_table_moves_every_gain_controller_together():
 
 
 def test_tuning_with_an_effort_limit_rejects_gains_above_it():
-    """``effort_limit``: a candidate whose peak |torque| on any joint exceeds the scenario's
+    """``effort_limit``: a candidate whose peak |command| on any joint exceeds the scenario's
     ``[published.effort] limit`` scores +inf. Plain TDC on planar2-ctc (0.2 s): kp_scale = 1
     scores finite with no limit and +inf, through the compiled swarm path, with a limit of
     1e-9 N·m on joint 2 alone (1e9 on joint 1) read from ``[published.effort]``; the rule

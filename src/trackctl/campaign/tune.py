@@ -4,9 +4,11 @@ The objective is any scalar index the scenario reports (``rms`` by default, or a
 such as ``rms_cartesian_mm``) of the scenario's run, or a statistic of it over a campaign's
 cases (``rms:p95`` over 256 payload draws: tuning for robustness, not for one case). An
 unstable run makes the objective +inf, and so, with ``effort_limit``, does a run whose peak
-|input| on any channel exceeds the scenario's ``[published.effort] limit`` (a constraint on
+|command| on any channel exceeds the scenario's ``[published.effort] limit`` (a constraint on
 effort beside the error index: a gain that wins by torques the actuators cannot give is
-rejected, not ranked).
+rejected, not ranked). The command, before the actuator: where the scenario models the
+actuators' saturation, a gain that leans on it is rejected too; without actuators the command
+is the applied input.
 
 A tuned key is one of the controller's *design inputs* (``ControllerTable.inputs``): the
 numbers its design constructor takes, so a key from which the design derives other values
@@ -288,7 +290,9 @@ class Problem:
         return out
 
     def _admissible(self, diverged_at, peak, xp=np):
-        """Stable runs, and with ``effort_limit`` within it on every input channel."""
+        """Stable runs, and with ``effort_limit`` a peak command within it on every input
+        channel.
+        """
         ok = xp.isinf(diverged_at)
         if self.effort_limit is not None:
             ok = ok & xp.all(peak <= xp.asarray(self.effort_limit), axis=-1)
@@ -296,7 +300,7 @@ class Problem:
 
     def _objective_of(self, result: RunResult) -> np.ndarray:
         values = result.metrics[self.objective.metric]
-        peak = np.asarray(result.per_channel["command"]["peak_abs_input"])
+        peak = np.asarray(result.per_channel["command"]["peak_abs_command"])
         return np.where(self._admissible(result.diverged_at, peak), values, np.inf)
 
     def evaluate_as_written(self) -> float:
@@ -378,7 +382,7 @@ class Problem:
                 diverged_at, indices, _ = loop_indices(
                     (plant, controller, traj, sensor, act, x0), key, timing, metrics
                 )
-                peak = indices.per_channel["command"]["peak_abs_input"]
+                peak = indices.per_channel["command"]["peak_abs_command"]
                 ok = self._admissible(diverged_at, peak, xp=jnp)
                 return jnp.where(ok, indices.composite[metric], jnp.inf)
 
@@ -585,8 +589,8 @@ def problem_for(
 ) -> Problem:
     """The tuning problem of a scenario's controller, on the scenario's own run or on every
     case of a campaign file (whose ``[set]``, grid and draws apply to this scenario); with
-    ``effort_limit``, a candidate above the scenario's ``[published.effort] limit`` on any
-    input channel scores +inf.
+    ``effort_limit``, a candidate whose peak command exceeds the scenario's
+    ``[published.effort] limit`` on any input channel scores +inf.
 
     Raises
     ------
