@@ -92,6 +92,35 @@ def test_a_diverging_action_terminates_with_the_bound_penalty():
     assert np.all(np.isfinite(obs)) and np.all(np.abs(obs) <= 100.0)
 
 
+def test_a_lost_arm_terminates_at_the_scenarios_error_bound():
+    """With the scenario's ``error_bound`` (0.01 rad) a constant full action ends the episode
+    at the first step whose tracking error (the observed next reference less the exactly
+    measured joints) passes it, with the bound penalty and a finite state; the same actions
+    without the bound run on past that step with the same rewards before it."""
+
+    def episode(**extra):
+        env = trackctl.gym.make(
+            "planar2-ctc", set={**SHORT, **extra}, action_scale=50.0, observe_reference=True
+        )
+        env.reset(seed=0)
+        rewards, errors, terminated = [], [], False
+        for _ in range(50):
+            obs, reward, terminated, truncated, _ = env.step(np.ones(2))
+            rewards.append(reward)
+            errors.append(np.abs(obs[4:6] - obs[:2]).max())
+            if terminated or truncated:
+                break
+        return rewards, errors, terminated, obs
+
+    free, errors, free_end, _ = episode()
+    assert not free_end and len(free) == 50
+    first = next(i for i, e in enumerate(errors) if e > 0.01)
+    lost, _, lost_end, obs = episode(error_bound=0.01)
+    assert lost_end and len(lost) == first + 1
+    assert lost[-1] == -(1e6**2) and lost[:-1] == free[:first]
+    assert np.all(np.isfinite(obs))
+
+
 def test_functional_task_vmaps_over_keys():
     task = trackctl.gym.functional("planar2-ctc", "ctc", set=SHORT)
     keys = jax.vmap(jax.random.key)(jnp.arange(3))

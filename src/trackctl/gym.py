@@ -111,6 +111,7 @@ def _build(
         substeps=timing.substeps,
         n_periods=timing.n_periods,
         state_bound=timing.state_bound,
+        error_bound=timing.error_bound,
         observes_reference=observe_reference,
     )
 

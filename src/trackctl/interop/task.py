@@ -18,7 +18,9 @@ Reward: ``r_k = −‖e_{k+1}‖²``, the squared tracking error ``ref(t_{k+1}) 
 plant's own error, ``TrackingErrorPlant``) at the end of the period, in the tracked output's
 units squared (rad² for joints). A period whose state becomes non-finite or leaves the
 loop's bound ``|x| <= state_bound`` ends the episode (``terminated``), freezes the state at
-its last good value and earns ``−state_bound²``.
+its last good value and earns ``−state_bound²``; so does a period whose tracking error leaves
+the scenario's following-error bound ``|e| <= error_bound`` (the arm lost; its state, still
+valid, is kept).
 
 Episode: the scenario's duration, ``n_periods`` steps (``truncated`` at the last).
 
@@ -30,6 +32,7 @@ an ``equinox.Module`` whose parameters are its components' arrays.
 
 from __future__ import annotations
 
+import math
 from typing import Any, NamedTuple
 
 import equinox as eqx
@@ -106,6 +109,8 @@ class TrackingTask(eqx.Module):
         Steps per episode.
     state_bound : float
         Divergence bound on ``|x|``.
+    error_bound : float
+        Following-error bound on ``|e|`` (the tracking error's units); ``inf``: none.
     observes_reference : bool
         Append ``[ref.pos, ref.vel]`` of the next period to the observation.
     """
@@ -121,6 +126,7 @@ class TrackingTask(eqx.Module):
     substeps: int = eqx.field(static=True, default=1)
     n_periods: int = eqx.field(static=True, default=1)
     state_bound: float = eqx.field(static=True, default=1e6)
+    error_bound: float = eqx.field(static=True, default=math.inf)
     observes_reference: bool = eqx.field(static=True, default=False)
 
     @property
@@ -181,6 +187,8 @@ class TrackingTask(eqx.Module):
             self.trajectory.reference(k_next * self.sample_time),
             self.plant.output(x_next),
         )
+        if math.isfinite(self.error_bound):
+            bad = bad | jnp.any(jnp.abs(error) > self.error_bound)
         reward = jnp.where(bad, -(self.state_bound**2), -jnp.sum(error**2))
         new = TaskState(
             k=k_next,
