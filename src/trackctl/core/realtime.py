@@ -194,9 +194,13 @@ class HardwareStep:
         self._age_dtype = jnp.asarray(obs.age).dtype
 
     @staticmethod
-    def _input_sizes(obs: Measurement, ref: Reference) -> list[int]:
-        arrays = (obs.value, obs.age, ref.pos, ref.vel, ref.acc, ref.force)
-        return [int(np.size(x)) for x in arrays]
+    def _inputs(obs: Measurement, ref: Reference) -> tuple[Any, ...]:
+        """The packed input's parts, in its order (``_carry_step_packed`` splits them back)."""
+        return (obs.value, obs.age, ref.pos, ref.vel, ref.acc, ref.force)
+
+    @classmethod
+    def _input_sizes(cls, obs: Measurement, ref: Reference) -> list[int]:
+        return [int(np.size(x)) for x in cls._inputs(obs, ref)]
 
     def _command(self) -> np.ndarray:
         u = np.asarray(self._carry)[self._n_state :]
@@ -226,13 +230,13 @@ class HardwareStep:
         """
         if self._carry is None:
             self._start(obs, ref)
-        if self._input_sizes(obs, ref) != self._io_sizes:
+        sizes = self._input_sizes(obs, ref)
+        if sizes != self._io_sizes:
             raise ValueError(
-                f"obs and ref sizes {self._input_sizes(obs, ref)} differ from the "
-                f"first call's {self._io_sizes}"
+                f"obs and ref sizes {sizes} differ from the first call's {self._io_sizes}"
             )
-        arrays = (obs.value, obs.age, ref.pos, ref.vel, ref.acc, ref.force)
-        return np.concatenate([np.ravel(np.asarray(x, dtype=np.float64)) for x in arrays])
+        parts = self._inputs(obs, ref)
+        return np.concatenate([np.ravel(np.asarray(x, dtype=np.float64)) for x in parts])
 
     def packed(self, io: np.ndarray | jax.Array) -> np.ndarray:
         """One control period from ``io``, laid out as ``pack`` writes it (float64).
